@@ -1,0 +1,12 @@
+//! PyO3 bindings of deltamix-core: translation only (numpy in, numpy out), no physics.
+
+use pyo3::prelude::*;
+
+mod rule;
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    rule::register(m)?;
+    Ok(())
+}
