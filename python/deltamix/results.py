@@ -1,0 +1,219 @@
+"""The result of a simulation: what was run, the time series it measured, and the steady-state
+averages with their error bars. One class for DSMC and MD.
+
+Reduced units: time in the unit of the run's system (lengths/velocities as given); the
+temperatures in ``T_star`` are ``T/(m̄Δ²/2)`` (eq. 3.9), and ``temperatures`` are ``T_i/(m̄Δ²/2)``.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+from dataclasses import dataclass, field
+from typing import Any, Dict, Optional
+
+import numpy as np
+
+from .analysis import SteadyStateEstimate, detect_steady_state, steady_state_average
+from .system import System
+
+__all__ = ["SimulationResult", "TimeSeries"]
+
+
+@dataclass
+class TimeSeries:
+    """Samples taken at a fixed time interval.
+
+    ``time`` shape (n,); ``partial_temperatures`` ``T_i`` shape (n, s) in the system's units of
+    ``m v²``; ``kurtosis`` ``κ_i`` shape (n, s); ``collisions`` cumulative collision counts per
+    species pair, shape (n, s, s) (upper triangle used, i ≤ j); ``extra`` any further series
+    (e.g. MD's ``compressibility_factor``), each of shape (n, ...).
+    """
+
+    time: np.ndarray
+    partial_temperatures: np.ndarray
+    kurtosis: np.ndarray
+    collisions: np.ndarray
+    extra: Dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.time)
+
+    def to_dict(self) -> dict:
+        data = {
+            "time": self.time.tolist(),
+            "partial_temperatures": self.partial_temperatures.tolist(),
+            "kurtosis": self.kurtosis.tolist(),
+            "collisions": self.collisions.tolist(),
+        }
+        data.update({key: np.asarray(value).tolist() for key, value in self.extra.items()})
+        return data
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "TimeSeries":
+        known = {"time", "partial_temperatures", "kurtosis", "collisions"}
+        return cls(
+            time=np.asarray(data["time"], dtype=float),
+            partial_temperatures=np.asarray(data["partial_temperatures"], dtype=float),
+            kurtosis=np.asarray(data["kurtosis"], dtype=float),
+            collisions=np.asarray(data["collisions"], dtype=np.int64),
+            extra={k: np.asarray(v) for k, v in data.items() if k not in known},
+        )
+
+
+def _estimate_dict(estimate: SteadyStateEstimate) -> dict:
+    return {"mean": estimate.mean, "error": estimate.error}
+
+
+@dataclass
+class SimulationResult:
+    """A finished (or interrupted) simulation.
+
+    Attributes: ``system``, ``method`` ("dsmc" or "md"), ``parameters`` (particles, collisions
+    per particle, sampling interval, ...), ``seed``, ``version`` (of deltamix), ``series``
+    (:class:`TimeSeries`), ``collisions`` (total done), ``wall_seconds``, ``interrupted`` and
+    ``extra`` (method-specific scalars such as MD's ``chi_measured``).
+
+    Steady-state averages are taken over ``series[start:]`` with ``start`` detected on the
+    total temperature (see :mod:`deltamix.analysis`) unless given; every average carries a
+    standard error that accounts for time correlation.
+    """
+
+    system: System
+    method: str
+    parameters: Dict[str, Any]
+    seed: int
+    version: str
+    series: TimeSeries
+    collisions: int
+    wall_seconds: float
+    interrupted: bool = False
+    extra: Dict[str, Any] = field(default_factory=dict)
+    start: Optional[int] = None
+
+    def __post_init__(self):
+        if self.start is None:
+            self.start = detect_steady_state(self.total_temperature_series()) if len(self.series) else 0
+
+    # -- series derived from the partial temperatures ---------------------------------------
+
+    def total_temperature_series(self) -> np.ndarray:
+        """``T(t) = Σ x_i T_i(t)``."""
+        return self.series.partial_temperatures @ self.system.fractions
+
+    def _average(self, values: np.ndarray) -> SteadyStateEstimate:
+        return steady_state_average(values, self.start)
+
+    @property
+    def temperature_unit(self) -> Optional[float]:
+        """``m̄Δ²/2``, or None when every Δ_ij is zero (then there is no T*)."""
+        scale = self.system.delta_scale
+        return 0.5 * self.system.mean_mass * scale**2 if scale > 0 else None
+
+    @property
+    def averaged_from_time(self) -> float:
+        """Time at which the averaged part of the run starts (the detected end of the transient)."""
+        return float(self.series.time[self.start]) if len(self.series) else float("nan")
+
+    def averages(self) -> dict:
+        """Steady-state averages and errors of T*, γ_i, T_1/T_2, κ_i and the extra series."""
+        T_i = self.series.partial_temperatures
+        total = self.total_temperature_series()
+        unit = self.temperature_unit
+        s = self.system.species
+        out: dict = {}
+        if unit is None:
+            out["T_star"] = out["T_star_err"] = None
+            out["temperatures"] = out["temperatures_err"] = None
+        else:
+            estimate = self._average(total / unit)
+            out["T_star"], out["T_star_err"] = estimate.mean, estimate.error
+            per_species = [self._average(T_i[:, i] / unit) for i in range(s)]
+            out["temperatures"] = [e.mean for e in per_species]
+            out["temperatures_err"] = [e.error for e in per_species]
+        gammas = [self._average(T_i[:, i] / total) for i in range(s)]
+        out["gamma"] = [e.mean for e in gammas]
+        out["gamma_err"] = [e.error for e in gammas]
+        if s == 2:
+            ratio = self._average(T_i[:, 0] / T_i[:, 1])
+            out["T_ratio"], out["T_ratio_err"] = ratio.mean, ratio.error
+        else:
+            out["T_ratio"] = out["T_ratio_err"] = None
+        kurtosis = [self._average(self.series.kurtosis[:, i]) for i in range(s)]
+        out["kurtosis"] = [e.mean for e in kurtosis]
+        out["kurtosis_err"] = [e.error for e in kurtosis]
+        for name, values in self.series.extra.items():
+            values = np.asarray(values, dtype=float)
+            if values.ndim == 1:
+                estimate = self._average(values)
+                out[name], out[f"{name}_err"] = estimate.mean, estimate.error
+        return out
+
+    def to_dict(self, *, include_series: bool = False) -> dict:
+        data = {
+            "method": self.method,
+            "version": self.version,
+            "seed": self.seed,
+            "parameters": dict(self.parameters),
+            "system": self.system.to_dict(),
+            "collisions": int(self.collisions),
+            "wall_seconds": float(self.wall_seconds),
+            "interrupted": bool(self.interrupted),
+            "samples": len(self.series),
+            "averaged_from_sample": int(self.start),
+            "averaged_from_time": self.averaged_from_time,
+            "host": platform.node(),
+        }
+        data.update(self.averages())
+        data.update(self.extra)
+        if include_series:
+            data["series"] = self.series.to_dict()
+        return data
+
+    def to_json(self, *, include_series: bool = False, **kwargs) -> str:
+        """One JSON object: the averages of DESIGN §3 (``T_star``, ``gamma``, ``T_ratio``,
+        ``kurtosis``, each with ``_err``), provenance, and optionally the whole time series."""
+        return json.dumps(_finite_or_null(self.to_dict(include_series=include_series)), **kwargs)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "SimulationResult":
+        known = {
+            "method", "version", "seed", "parameters", "system", "collisions", "wall_seconds", "interrupted",
+            "samples", "averaged_from_sample", "averaged_from_time", "host", "series",
+        }
+        averages = set(cls._average_keys(data))
+        return cls(
+            system=System.from_dict(data["system"]),
+            method=data["method"],
+            parameters=data["parameters"],
+            seed=data["seed"],
+            version=data["version"],
+            series=TimeSeries.from_dict(data["series"]),
+            collisions=data["collisions"],
+            wall_seconds=data["wall_seconds"],
+            interrupted=data.get("interrupted", False),
+            extra={k: v for k, v in data.items() if k not in known and k not in averages},
+            start=data.get("averaged_from_sample"),
+        )
+
+    @staticmethod
+    def _average_keys(data: dict):
+        base = ["T_star", "temperatures", "gamma", "T_ratio", "kurtosis"]
+        series_names = [k for k in data.get("series", {}) if k not in
+                        ("time", "partial_temperatures", "kurtosis", "collisions")]
+        for name in base + series_names:
+            yield name
+            yield f"{name}_err"
+
+
+def _finite_or_null(value):
+    """JSON has no NaN: non-finite numbers become null."""
+    if isinstance(value, dict):
+        return {k: _finite_or_null(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_or_null(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if np.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
