@@ -26,6 +26,7 @@ An optional top-level ``chi`` (scalar or s×s) replaces the built-in contact val
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from pathlib import Path
@@ -273,6 +274,37 @@ class System:
             arguments.pop("masses"), arguments.pop("diameters"), arguments.pop("fractions"), **arguments
         )
 
+    #: Names accepted by :meth:`with_parameter` (besides ``alpha_IJ`` and ``delta_IJ``, 1-based).
+    PARAMETERS = ("alpha", "delta", "phi", "mass_ratio", "diameter_ratio", "x1")
+
+    def with_parameter(self, name: str, value: float) -> "System":
+        """A copy with one named parameter set: ``alpha`` (common α_ij), ``delta`` (common Δ_ij),
+        ``phi``, ``mass_ratio`` (m_1/m_2, m_2 kept), ``diameter_ratio`` (σ_1/σ_2, σ_2 kept), ``x1``
+        (binary: x_1, x_2 = 1 − x_1), or one matrix entry ``alpha_IJ`` / ``delta_IJ`` (species
+        numbered from 1, set symmetrically)."""
+        value = _number(name, value)
+        if name in ("alpha", "delta", "phi"):
+            return self.replace(**{name: value})
+        if name in ("mass_ratio", "diameter_ratio", "x1"):
+            if self.species != 2:
+                raise SystemError(name, f"is defined for binary mixtures only (s = {self.species})")
+            if name == "mass_ratio":
+                return self.replace(masses=[value * self._masses[1], self._masses[1]])
+            if name == "diameter_ratio":
+                return self.replace(diameters=[value * self._diameters[1], self._diameters[1]])
+            return self.replace(fractions=[value, 1.0 - value])
+        for matrix_name in ("alpha", "delta"):
+            prefix = matrix_name + "_"
+            if name.startswith(prefix) and len(name) == len(prefix) + 2 and name[-2:].isdigit():
+                i, j = int(name[-2]) - 1, int(name[-1]) - 1
+                if not (0 <= i < self.species and 0 <= j < self.species):
+                    raise SystemError(name, f"species numbers must be 1..{self.species}")
+                matrix = np.array(getattr(self, matrix_name))
+                matrix[i, j] = matrix[j, i] = value
+                return self.replace(**{matrix_name: matrix})
+        allowed = ", ".join(self.PARAMETERS) + ", alpha_IJ, delta_IJ"
+        raise SystemError(name, f"unknown parameter (allowed: {allowed})")
+
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, System):
             return NotImplemented
@@ -327,34 +359,34 @@ class System:
 
     # -- derived quantities (DESIGN §1) -------------------------------------------------------
 
-    @property
+    @functools.cached_property
     def mu(self) -> np.ndarray:
         """``μ_ij = m_i/(m_i+m_j)``, shape (s, s); note ``μ_ij + μ_ji = 1``."""
         m = self._masses
-        return m[:, None] / (m[:, None] + m[None, :])
+        return _readonly(m[:, None] / (m[:, None] + m[None, :]))
 
-    @property
+    @functools.cached_property
     def mean_mass(self) -> float:
         """``m̄ = Σ m_i / s`` (plain, not mole-weighted)."""
         return float(np.mean(self._masses))
 
-    @property
+    @functools.cached_property
     def mean_diameter(self) -> float:
         """``σ̄ = Σ σ_i / s`` (plain, not mole-weighted)."""
         return float(np.mean(self._diameters))
 
-    @property
+    @functools.cached_property
     def sigma(self) -> np.ndarray:
         """``σ_ij = (σ_i + σ_j)/2``, shape (s, s)."""
         d = self._diameters
-        return 0.5 * (d[:, None] + d[None, :])
+        return _readonly(0.5 * (d[:, None] + d[None, :]))
 
     @property
     def unit_volume(self) -> float:
         """``v_d``: π/4 for disks, π/6 for spheres (volume of a unit-diameter particle)."""
         return math.pi / 4.0 if self._dim == 2 else math.pi / 6.0
 
-    @property
+    @functools.cached_property
     def number_density(self) -> float:
         """Total number density ``n = φ / (v_d Σ x_i σ_i^d)`` (zero when φ = 0)."""
         return self._phi / (self.unit_volume * float(np.sum(self._fractions * self._diameters**self._dim)))
@@ -364,11 +396,11 @@ class System:
         """``n_i = x_i n``, shape (s,)."""
         return self._fractions * self.number_density
 
-    @property
+    @functools.cached_property
     def delta_scale(self) -> float:
         """``Δ = sqrt(Σ_{i≤j} Δ_ij²)`` (eq. 3.8), the velocity that scales ``T* = T/(m̄Δ²/2)``."""
-        upper = np.triu(self._delta)
-        return float(np.sqrt(np.sum(upper**2)))
+        s = self.species
+        return math.sqrt(sum(float(self._delta[i, j]) ** 2 for i in range(s) for j in range(i, s)))
 
     @property
     def chi_model(self) -> str:
@@ -377,7 +409,7 @@ class System:
             return "user"
         return "jenkins-mancini" if self._dim == 2 else "bmcsl"
 
-    @property
+    @functools.cached_property
     def chi(self) -> np.ndarray:
         """Contact values of the pair correlation ``χ_ij``, shape (s, s).
 

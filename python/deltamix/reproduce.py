@@ -1,0 +1,287 @@
+"""The paper's figures (Brito, Soto & Garzó), numbered in the order they appear in the paper.
+
+Case I (Figs. 1–3): species differ in mass and size, ``Δ_11 = Δ_22 = Δ_12``.
+Case II (Figs. 4–5): mechanically equivalent, ``Δ_11 = Δ_22``, ``Δ_12 = λ Δ_11``.
+Case III (Figs. 6–9): mechanically equivalent, ``Δ_22 = λ Δ_11``, ``Δ_12 = (Δ_11 + Δ_22)/2``.
+Fig. 10: dense Case III snapshot and pair correlations (MD only).
+
+All cases: common α, equimolar (x_1 = ½), d = 2, Δ_11 = 1 (the unit of velocity; T* does not
+depend on it). Each figure is written as PNG and PDF with its numbers in ``figureK.csv``.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Dict, List, Optional, Sequence
+
+import numpy as np
+
+from . import __version__, theory
+from .system import System
+
+__all__ = ["FIGURES", "Figure", "Panel", "Curve", "case_one", "case_two", "case_three", "theory_rows", "reproduce"]
+
+
+def case_one(mass_ratio: float, diameter_ratio: float, alpha: float, phi: float = 0.0) -> System:
+    """Case I: ``m_1/m_2``, ``σ_1/σ_2`` (species 2 has unit mass and diameter), all Δ_ij = 1."""
+    return System([mass_ratio, 1.0], [diameter_ratio, 1.0], [0.5, 0.5], dim=2, phi=phi, alpha=alpha, delta=1.0)
+
+
+def case_two(lam: float, alpha: float, phi: float = 0.0) -> System:
+    """Case II: ``Δ_11 = Δ_22 = 1``, ``Δ_12 = λ``."""
+    return System([1.0, 1.0], [1.0, 1.0], [0.5, 0.5], dim=2, phi=phi, alpha=alpha, delta=[[1.0, lam], [lam, 1.0]])
+
+
+def case_three(lam: float, alpha: float, phi: float = 0.0) -> System:
+    """Case III: ``Δ_11 = 1``, ``Δ_22 = λ``, ``Δ_12 = (1 + λ)/2``."""
+    cross = 0.5 * (1.0 + lam)
+    return System([1.0, 1.0], [1.0, 1.0], [0.5, 0.5], dim=2, phi=phi, alpha=alpha, delta=[[1.0, cross], [cross, lam]])
+
+
+@dataclass
+class Curve:
+    """One theory line and its simulation symbols.
+
+    ``build(x, phi)`` makes the system at abscissa ``x``; ``simulations`` lists the
+    ``(method, phi)`` series the paper shows as symbols at ``simulation_x``.
+    """
+
+    label: str
+    build: Callable[[float, float], System]
+    parameters: Dict[str, float]
+    simulations: List[tuple] = field(default_factory=list)
+
+
+@dataclass
+class Panel:
+    title: str
+    x_name: str  # "alpha" or "mass_ratio"
+    y_name: str  # "scaled_T" or "T_ratio"
+    curves: List[Curve]
+    theory_x: np.ndarray
+    simulation_x: np.ndarray
+    log_x: bool = False
+
+
+@dataclass
+class Figure:
+    number: int
+    caption: str
+    panels: List[Panel]
+    theory_phi: float = 0.0
+
+
+ALPHA_LINE = np.linspace(0.3, 0.99, 70)
+ALPHA_POINTS = np.array([0.4, 0.5, 0.6, 0.7, 0.8, 0.9])
+MASS_LINE = np.linspace(1.0, 10.0, 91)
+MASS_POINTS = np.array([1.0, 2.0, 4.0, 6.0, 8.0, 10.0])
+DILUTE_MD_PHI = 0.0016
+DILUTE_PHI_CASE_II_III = 0.01
+DENSE_PHIS = (0.1, 0.2)
+
+
+def _y_label(name: str) -> str:
+    return {"scaled_T": r"$(1-\alpha)^2\,T^*$", "T_ratio": r"$T_1/T_2$"}[name]
+
+
+def _x_label(name: str) -> str:
+    return {"alpha": r"$\alpha$", "mass_ratio": r"$m_1/m_2$"}[name]
+
+
+def _figures() -> Dict[int, Figure]:
+    figures: Dict[int, Figure] = {}
+    dilute_sims = [("dsmc", 0.0), ("md", DILUTE_MD_PHI)]
+    figures[1] = Figure(1, r"Case I: $(1-\alpha)^2T^*$ vs $\alpha$, $\sigma_1=2\sigma_2$, $\phi=0$", [
+        Panel(f"({tag}) $m_1/m_2={ratio:g}$", "alpha", "scaled_T",
+              [Curve(f"$m_1/m_2={ratio:g}$", lambda a, phi, r=ratio: case_one(r, 2.0, a, phi),
+                     {"mass_ratio": ratio, "diameter_ratio": 2.0}, dilute_sims)],
+              ALPHA_LINE, ALPHA_POINTS)
+        for tag, ratio in (("a", 2.0), ("b", 0.5))
+    ])
+    figures[2] = Figure(2, r"Case I: $T_1/T_2$ vs $m_1/m_2$, $\sigma_1=\sigma_2$", [
+        Panel("", "mass_ratio", "T_ratio",
+              [Curve(rf"$\alpha={alpha:g}$", lambda r, phi, a=alpha: case_one(r, 1.0, a, phi),
+                     {"alpha": alpha, "diameter_ratio": 1.0}, dilute_sims) for alpha in (0.9, 0.8, 0.7)],
+              MASS_LINE, MASS_POINTS)
+    ])
+    dense = [("md", DILUTE_MD_PHI)] + [("md", phi) for phi in DENSE_PHIS]
+    figures[3] = Figure(3, r"Case I: $T_1/T_2$ vs $m_1/m_2$, $\sigma_1=\sigma_2$, $\alpha=0.7$, three densities", [
+        Panel("", "mass_ratio", "T_ratio",
+              [Curve(r"$\alpha=0.7$", lambda r, phi: case_one(r, 1.0, 0.7, phi), {"alpha": 0.7, "diameter_ratio": 1.0}, dense)],
+              MASS_LINE, MASS_POINTS)
+    ])
+    dilute_sims_ii = [("dsmc", 0.0), ("md", DILUTE_PHI_CASE_II_III)]
+    figures[4] = Figure(4, r"Case II: $(1-\alpha)^2T^*$ vs $\alpha$, $\Delta_{12}=\lambda\Delta_{11}$", [
+        Panel("", "alpha", "scaled_T",
+              [Curve(rf"({tag}) $\lambda={lam:g}$", lambda a, phi, l=lam: case_two(l, a, phi), {"lambda": lam}, dilute_sims_ii)
+               for tag, lam in (("a", 2.0), ("b", 0.9), ("c", 0.0))],
+              ALPHA_LINE, ALPHA_POINTS)
+    ])
+    figures[5] = Figure(5, r"Case II, $\lambda=0$: $(1-\alpha)^2T^*$ vs $\alpha$, three densities", [
+        Panel("", "alpha", "scaled_T",
+              [Curve(r"$\lambda=0$", lambda a, phi: case_two(0.0, a, phi), {"lambda": 0.0}, dense)],
+              ALPHA_LINE, ALPHA_POINTS)
+    ])
+    for number, y_name in ((6, "scaled_T"), (7, "T_ratio")):
+        figures[number] = Figure(number, rf"Case III: {_y_label(y_name)} vs $\alpha$, $\Delta_{{22}}=\lambda\Delta_{{11}}$", [
+            Panel("", "alpha", y_name,
+                  [Curve(rf"({tag}) $\lambda={lam:g}$", lambda a, phi, l=lam: case_three(l, a, phi), {"lambda": lam}, dilute_sims_ii)
+                   for tag, lam in (("a", 2.0), ("b", 5.0), ("c", 10.0))],
+                  ALPHA_LINE, ALPHA_POINTS)
+        ])
+    dense_iii = [("md", DILUTE_PHI_CASE_II_III)] + [("md", phi) for phi in DENSE_PHIS]
+    for number, y_name in ((8, "scaled_T"), (9, "T_ratio")):
+        figures[number] = Figure(number, rf"Case III, $\lambda=5$: {_y_label(y_name)} vs $\alpha$, three densities", [
+            Panel("", "alpha", y_name,
+                  [Curve(r"$\lambda=5$", lambda a, phi: case_three(5.0, a, phi), {"lambda": 5.0}, dense_iii)],
+                  ALPHA_LINE, ALPHA_POINTS)
+        ])
+    return figures
+
+
+FIGURES: Dict[int, Figure] = _figures()
+THEORY_FIGURES = tuple(range(1, 10))
+
+#: Columns of every figureK.csv, in order.
+CSV_COLUMNS = [
+    "figure", "panel", "curve", "method", "approximation", "phi", "alpha", "mass_ratio", "diameter_ratio", "lambda",
+    "T_star", "T_star_err", "scaled_T", "scaled_T_err", "T_ratio", "T_ratio_err",
+    "kurtosis_1", "kurtosis_1_err", "kurtosis_2", "kurtosis_2_err", "particles", "collisions_per_particle", "seed",
+]
+
+
+def _base_row(figure: Figure, panel_index: int, curve: Curve, x_name: str, x: float, phi: float) -> dict:
+    row = {column: "" for column in CSV_COLUMNS}
+    row.update(figure=figure.number, panel=panel_index, curve=curve.label, phi=phi)
+    row.update({k: v for k, v in curve.parameters.items()})
+    row[x_name] = float(x)
+    return row
+
+
+def theory_rows(figure: Figure, approximation: str = "maxwellian") -> List[dict]:
+    """The theory lines of a figure as CSV rows (one per abscissa), from :mod:`deltamix.theory`."""
+    rows = []
+    for panel_index, panel in enumerate(figure.panels):
+        for curve in panel.curves:
+            systems = [curve.build(float(x), figure.theory_phi) for x in panel.theory_x]
+            if approximation == "maxwellian":
+                states = theory.steady_states(systems)
+            else:
+                states = [theory.steady_state(s, approximation=approximation) for s in systems]
+            for x, state in zip(panel.theory_x, states):
+                row = _base_row(figure, panel_index, curve, panel.x_name, x, figure.theory_phi)
+                row.update(method="theory", approximation=approximation, T_star=state.T_star,
+                           scaled_T=state.scaled_temperature, T_ratio=state.T_ratio)
+                if state.kurtosis is not None:
+                    row.update(kurtosis_1=float(state.kurtosis[0]), kurtosis_2=float(state.kurtosis[1]))
+                rows.append(row)
+    return rows
+
+
+def write_csv(path: Path, rows: Sequence[dict]) -> None:
+    temporary = path.with_suffix(".csv.tmp")
+    with temporary.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=CSV_COLUMNS, lineterminator="\n")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: ("" if row.get(k) is None else row.get(k, "")) for k in CSV_COLUMNS})
+    temporary.replace(path)
+
+
+_SIMULATION_STYLE = {"dsmc": ("o", "none"), "md": ("^", "none")}
+_DENSE_MARKERS = {0.1: "o", 0.2: "s"}
+
+
+def plot_figure(figure: Figure, rows: Sequence[dict], directory: Path) -> List[Path]:
+    """Draws a figure as the paper does: theory as lines, DSMC as circles, dilute MD as
+    triangles, denser MD as circles (φ = 0.1) and squares (φ = 0.2); error bars drawn where
+    given. Writes figureK.png and figureK.pdf."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = figure.panels
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 3.8), squeeze=False)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for panel_index, (axis, panel) in enumerate(zip(axes[0], panels)):
+        for curve_index, curve in enumerate(panel.curves):
+            color = colors[curve_index % len(colors)] if len(panel.curves) > 1 else "black"
+            mine = [r for r in rows if r["panel"] == panel_index and r["curve"] == curve.label]
+            for approximation, style in (("maxwellian", "-"), ("sonine", "--")):
+                line = [r for r in mine if r["method"] == "theory" and r["approximation"] == approximation]
+                if line:
+                    label = curve.label if approximation == "maxwellian" else f"{curve.label}, Sonine"
+                    axis.plot([r[panel.x_name] for r in line], [r[panel.y_name] for r in line], style, color=color,
+                              label=label if len(panel.curves) > 1 or approximation == "sonine" else None)
+            for method in ("dsmc", "md"):
+                for phi in sorted({r["phi"] for r in mine if r["method"] == method}):
+                    points = [r for r in mine if r["method"] == method and r["phi"] == phi and r[panel.y_name] != ""]
+                    if not points:
+                        continue
+                    marker, face = _SIMULATION_STYLE[method]
+                    if method == "md" and phi in _DENSE_MARKERS:
+                        marker = _DENSE_MARKERS[phi]
+                    errors = [r.get(f"{panel.y_name}_err") or 0.0 for r in points]
+                    axis.errorbar([r[panel.x_name] for r in points], [r[panel.y_name] for r in points], yerr=errors,
+                                  fmt=marker, mfc=face if phi not in _DENSE_MARKERS else color, color=color, ms=6,
+                                  capsize=2, label=f"{method.upper()} φ={phi:g}" if curve_index == 0 else None)
+        axis.set_xlabel(_x_label(panel.x_name))
+        axis.set_ylabel(_y_label(panel.y_name))
+        if panel.title:
+            axis.set_title(panel.title, fontsize=10)
+        if axis.get_legend_handles_labels()[0]:
+            axis.legend(fontsize=8, frameon=False)
+    fig.suptitle(f"Fig. {figure.number}. {figure.caption}", fontsize=9)
+    fig.tight_layout()
+    outputs = []
+    for suffix in ("png", "pdf"):
+        path = directory / f"figure{figure.number}.{suffix}"
+        fig.savefig(path, dpi=150)
+        outputs.append(path)
+    plt.close(fig)
+    return outputs
+
+
+def reproduce(out: Path, figures: Sequence[int] = THEORY_FIGURES, *, approximations=("maxwellian",),
+              log=sys.stderr) -> Dict[int, List[dict]]:
+    """Computes and draws the requested figures into ``out``: figureK.csv, .png, .pdf."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    all_rows = {}
+    for number in figures:
+        figure = FIGURES[number]
+        rows: List[dict] = []
+        for approximation in approximations:
+            rows += theory_rows(figure, approximation)
+        write_csv(out / f"figure{number}.csv", rows)
+        plot_figure(figure, rows, out)
+        all_rows[number] = rows
+        print(f"figure {number}: {len(rows)} rows -> {out / f'figure{number}.png'}", file=log)
+    return all_rows
+
+
+def command_reproduce(args) -> int:
+    from .cli import UsageError
+
+    figures = args.figure or list(THEORY_FIGURES)
+    unknown = [k for k in figures if k not in FIGURES]
+    if unknown:
+        raise UsageError(f"--figure: must be in 1..{max(FIGURES)} (theory figures), got {unknown[0]}")
+    start = time.perf_counter()
+    reproduce(Path(args.out), figures)
+    print(f"deltamix reproduce: {len(figures)} figure(s) in {time.perf_counter() - start:.1f} s -> {args.out}",
+          file=sys.stderr)
+    return 0
+
+
+def add_command(commands) -> None:
+    parser = commands.add_parser("reproduce", help="the paper's figures: CSV, PNG and PDF")
+    parser.add_argument("--figure", type=int, action="append", metavar="K", help="only figure K (repeatable)")
+    parser.add_argument("--out", default="results", help="output folder (default: results)")
+    parser.set_defaults(handler=command_reproduce)
