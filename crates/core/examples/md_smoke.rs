@@ -1,0 +1,36 @@
+use deltamix_core::md::{Md, MdConfig};
+use deltamix_core::mixture::Mixture;
+use std::time::Instant;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let dim: usize = args.get(1).map(|a| a.parse().unwrap()).unwrap_or(2);
+    let phi: f64 = args.get(2).map(|a| a.parse().unwrap()).unwrap_or(0.3);
+    let n: usize = args.get(3).map(|a| a.parse().unwrap()).unwrap_or(10000);
+    let cpp: f64 = args.get(4).map(|a| a.parse().unwrap()).unwrap_or(10.0);
+    let delta: f64 = args.get(5).map(|a| a.parse().unwrap()).unwrap_or(0.0);
+    let alpha = if delta > 0.0 { 0.9 } else { 1.0 };
+    let cells: f64 = args.get(6).map(|a| a.parse().unwrap()).unwrap_or(1.0);
+    let mixture = Mixture::new(dim, vec![1.0], vec![1.0], vec![1.0], phi, vec![alpha], vec![delta], vec![1.0]).unwrap();
+    let mut config = MdConfig::new(n);
+    config.sample_interval = 1e9;
+    config.cells_per_particle = cells;
+    let start = Instant::now();
+    let mut md = Md::new(&mixture, config).unwrap();
+    let init = start.elapsed().as_secs_f64();
+    let e0 = md.kinetic_energy();
+    md.run((n as f64) as u64, f64::INFINITY, u64::MAX);
+    let start = Instant::now();
+    let target = (cpp * n as f64) as u64;
+    let out = md.run(target, f64::INFINITY, u64::MAX);
+    let dt = start.elapsed().as_secs_f64();
+    let (ratio, _, _) = md.min_distance_ratio();
+    println!(
+        "d={dim} phi={phi} N={n}: init {init:.2}s, {:.3} M coll/s, events/coll {:.2}, dE/E {:.2e}, min r/sigma {:.12}, invariants {:?}",
+        out.collisions as f64 / dt / 1e6,
+        out.events as f64 / out.collisions as f64,
+        (md.kinetic_energy() - e0) / e0,
+        ratio,
+        md.check_invariants()
+    );
+}

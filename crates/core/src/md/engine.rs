@@ -1,0 +1,903 @@
+//! The event-driven engine: particles, cell grid, event prediction and processing.
+//!
+//! Scheme (one event per particle, after Smallenburg, Eur. Phys. J. E 45, 22 (2022), with a
+//! cell list instead of neighbour lists so that dilute systems cost no more than dense ones):
+//!
+//! * Every particle stores the earliest collision it found among the particles of its `3^d`
+//!   neighbour cells (partner, time, the partner's collision counter at prediction time) and
+//!   the time at which it leaves its cell. Its calendar key is the earlier of the two.
+//! * Clocks are lazy: a particle's position is stored at its own time `t_p` and brought up to
+//!   date only when it takes part in an event.
+//! * A collision event whose partner's counter has changed since the prediction is stale: the
+//!   particle re-predicts. Validity argument: for any pair, whichever of the two changed its
+//!   trajectory last has scanned the other with both current trajectories.
+//! * A cell crossing scans only the newly adjacent layer of cells when the stored collision is
+//!   still valid (it is the earliest over the old neighbourhood, which the scan never truncates
+//!   at the crossing time), and the whole neighbourhood otherwise.
+//! * Collision prediction rejects before any square root: `b = r·v ≥ 0` (receding), the lower
+//!   bound `t ≥ (r²−σ²)/(−2b)` against the best time so far, and a negative discriminant.
+//!   An approaching pair found at or inside contact collides at once (never in the past).
+//! * Times are re-based (all clocks and keys shifted by the current time) every few `N` events,
+//!   so that `t − t_p` keeps full precision over arbitrarily long runs.
+
+use super::calendar::Calendar;
+use super::measure::{Measurements, SampleInput};
+use crate::collision::PairRule;
+use crate::mixture::Mixture;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use std::fmt;
+
+/// No particle.
+pub(crate) const NONE: u32 = u32::MAX;
+
+/// Error for a configuration the engine cannot run, with a message naming the parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MdError(pub String);
+
+impl fmt::Display for MdError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for MdError {}
+
+/// How the initial configuration is made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Placement {
+    /// Random sequential addition below [`RANDOM_PLACEMENT_LIMIT`], lattice and melting above.
+    Auto,
+    /// Random sequential addition (cell-accelerated).
+    Random,
+    /// Hexagonal/square (2D) or FCC/simple-cubic (3D) lattice, then melting.
+    Lattice,
+}
+
+impl Placement {
+    pub fn code(self) -> u8 {
+        match self {
+            Placement::Auto => 0,
+            Placement::Random => 1,
+            Placement::Lattice => 2,
+        }
+    }
+
+    pub fn from_code(code: u8) -> Option<Self> {
+        match code {
+            0 => Some(Placement::Auto),
+            1 => Some(Placement::Random),
+            2 => Some(Placement::Lattice),
+            _ => None,
+        }
+    }
+}
+
+/// Solid fraction up to which [`Placement::Auto`] uses random sequential addition: 0.45 for
+/// disks, 0.30 for spheres (below the RSA jamming limits 0.547 and 0.384).
+pub const RANDOM_PLACEMENT_LIMIT: [f64; 2] = [0.45, 0.30];
+
+/// Run parameters. Times are in the unit of the system (lengths / velocities as given).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MdConfig {
+    /// Number of particles `N ≥ 2`; species counts from [`Mixture::species_counts`].
+    pub particles: usize,
+    /// Seed of the random initial state.
+    pub seed: u64,
+    /// Initial temperature `T = Σ x_i T_i` of the Maxwellian start (all species equal).
+    pub temperature: f64,
+    /// Time between samples of the time series (> 0).
+    pub sample_interval: f64,
+    pub placement: Placement,
+    /// Elastic collisions per particle run after a lattice start, before time zero.
+    pub melt_collisions_per_particle: f64,
+    /// g_ij(r) is accumulated every `gr_every` samples (0: never).
+    pub gr_every: u64,
+    /// g_ij(r) is histogrammed on `[0, gr_range · σ_max]` ...
+    pub gr_range: f64,
+    /// ... in `gr_bins` bins.
+    pub gr_bins: usize,
+    /// At most `cells_per_particle · N` cells (bounds the grid when dilute).
+    pub cells_per_particle: f64,
+}
+
+impl MdConfig {
+    /// Defaults for `particles` particles: seed 0, T = 1, samples every unit of time.
+    pub fn new(particles: usize) -> Self {
+        MdConfig {
+            particles,
+            seed: 0,
+            temperature: 1.0,
+            sample_interval: 1.0,
+            placement: Placement::Auto,
+            melt_collisions_per_particle: 50.0,
+            gr_every: 10,
+            gr_range: 3.0,
+            gr_bins: 300,
+            cells_per_particle: 1.0,
+        }
+    }
+
+    fn validate(&self) -> Result<(), MdError> {
+        let err = |m: String| Err(MdError(m));
+        if self.particles < 2 || self.particles >= NONE as usize {
+            return err(format!("particles: must be in [2, {}), got {}", NONE, self.particles));
+        }
+        if !(self.temperature.is_finite() && self.temperature > 0.0) {
+            return err(format!("temperature: must be finite and > 0, got {}", self.temperature));
+        }
+        if !(self.sample_interval.is_finite() && self.sample_interval > 0.0) {
+            return err(format!("sample_interval: must be finite and > 0, got {}", self.sample_interval));
+        }
+        if !(self.melt_collisions_per_particle.is_finite() && self.melt_collisions_per_particle >= 0.0) {
+            return err(format!(
+                "melt_collisions_per_particle: must be finite and >= 0, got {}",
+                self.melt_collisions_per_particle
+            ));
+        }
+        if !(self.gr_range.is_finite() && self.gr_range > 1.0) {
+            return err(format!("gr_range: must be > 1 (units of the largest diameter), got {}", self.gr_range));
+        }
+        if self.gr_bins == 0 || self.gr_bins > 1_000_000 {
+            return err(format!("gr_bins: must be in [1, 1000000], got {}", self.gr_bins));
+        }
+        if !(self.cells_per_particle.is_finite() && self.cells_per_particle > 0.0) {
+            return err(format!("cells_per_particle: must be finite and > 0, got {}", self.cells_per_particle));
+        }
+        Ok(())
+    }
+}
+
+/// The data read for every neighbour in a scan, kept in one 48/64-byte record.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+pub(crate) struct Particle<const D: usize> {
+    /// Position at the particle's own time `time`, inside its cell up to rounding.
+    pub pos: [f64; D],
+    pub vel: [f64; D],
+    pub time: f64,
+    /// Next particle of the same cell (`NONE` ends the list).
+    pub next: u32,
+    pub species: u32,
+}
+
+/// A particle's predictions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Prediction {
+    /// Earliest collision found in the neighbourhood (infinite when none).
+    pub collision_time: f64,
+    /// Time at which the particle leaves its cell.
+    pub crossing_time: f64,
+    /// The partner's collision counter when the collision was predicted.
+    pub partner_counter: u64,
+    /// The partner, or `NONE`.
+    pub partner: u32,
+    /// `2·axis + (1 if moving up)`.
+    pub crossing: u32,
+}
+
+impl Prediction {
+    const EMPTY: Prediction =
+        Prediction { collision_time: f64::INFINITY, crossing_time: f64::INFINITY, partner_counter: 0, partner: NONE, crossing: 0 };
+
+    #[inline(always)]
+    pub fn key(&self) -> f64 {
+        self.collision_time.min(self.crossing_time)
+    }
+}
+
+/// The cubic periodic grid of cells: `n^d` cells of side `len ≥ σ_max`, `n ≥ 3`.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Grid<const D: usize> {
+    pub n: usize,
+    pub len: f64,
+    /// First particle of each cell.
+    pub head: Vec<u32>,
+    /// Previous particle in the cell list (`NONE` for the first).
+    pub prev: Vec<u32>,
+    /// Cell coordinates of each particle.
+    pub coord: Vec<[u32; D]>,
+}
+
+impl<const D: usize> Grid<D> {
+    #[inline(always)]
+    pub fn index(&self, coord: &[u32; D]) -> usize {
+        let mut index = 0usize;
+        for k in (0..D).rev() {
+            index = index * self.n + coord[k] as usize;
+        }
+        index
+    }
+
+    /// Cell coordinates of a position in `[0, L)^d` (clamped against rounding).
+    pub fn coord_of(&self, pos: &[f64; D]) -> [u32; D] {
+        std::array::from_fn(|k| ((pos[k] / self.len).floor().max(0.0) as usize).min(self.n - 1) as u32)
+    }
+
+    /// The `3^d` cells around `coord` (or only the layer at offset `layer = (axis, ±1)`), each with
+    /// the shift that brings a particle of that cell to the periodic image nearest `coord`.
+    #[inline]
+    pub fn neighbours(&self, coord: &[u32; D], box_len: f64, layer: Option<(usize, i32)>, out: &mut Vec<(u32, [f64; D])>) {
+        out.clear();
+        let total = 3usize.pow(D as u32);
+        'offsets: for code in 0..total {
+            let mut rest = code;
+            let mut cell = [0u32; D];
+            let mut shift = [0.0; D];
+            for k in 0..D {
+                let offset = (rest % 3) as i32 - 1;
+                rest /= 3;
+                if let Some((axis, dir)) = layer {
+                    if axis == k && offset != dir {
+                        continue 'offsets;
+                    }
+                }
+                let c = coord[k] as i32 + offset;
+                if c < 0 {
+                    cell[k] = (self.n - 1) as u32;
+                    shift[k] = -box_len;
+                } else if c as usize >= self.n {
+                    cell[k] = 0;
+                    shift[k] = box_len;
+                } else {
+                    cell[k] = c as u32;
+                }
+            }
+            out.push((self.index(&cell) as u32, shift));
+        }
+    }
+}
+
+/// What a call to [`MdEngine::run`] did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RunOutcome {
+    pub collisions: u64,
+    pub events: u64,
+    /// True when the calendar is empty (every particle at rest): nothing more can happen.
+    pub frozen: bool,
+}
+
+/// Event-driven MD of a Δ-model mixture of hard disks (`D = 2`) or spheres (`D = 3`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct MdEngine<const D: usize> {
+    pub(crate) mixture: Mixture,
+    pub(crate) config: MdConfig,
+    /// `s×s` collision rules, row-major, `rules[i*s+j]` for species i hitting j.
+    pub(crate) rules: Vec<PairRule>,
+    /// `σ_ij²`, row-major.
+    pub(crate) sigma2: Vec<f64>,
+    pub(crate) box_len: f64,
+    pub(crate) particles: Vec<Particle<D>>,
+    /// Collisions each particle has taken part in (64-bit: never wraps).
+    pub(crate) counters: Vec<u64>,
+    pub(crate) predictions: Vec<Prediction>,
+    pub(crate) grid: Grid<D>,
+    pub(crate) calendar: Calendar,
+    /// Current time relative to `origin`.
+    pub(crate) now: f64,
+    /// Absolute time of the last re-basing.
+    pub(crate) origin: f64,
+    pub(crate) events: u64,
+    pub(crate) collisions: u64,
+    /// Collisions per species pair, `s×s`, upper triangle (i ≤ j).
+    pub(crate) pair_collisions: Vec<u64>,
+    pub(crate) rng: Xoshiro256PlusPlus,
+    pub(crate) measurements: Measurements,
+    /// Scratch for neighbour-cell lists (not part of the state).
+    pub(crate) scratch: Scratch<D>,
+}
+
+/// A reusable buffer that never makes two engines unequal.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Scratch<const D: usize>(pub Vec<(u32, [f64; D])>);
+
+impl<const D: usize> PartialEq for Scratch<D> {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// Squared cosine between `r` and `v` at contact below which a contact is a rounding-level graze
+/// and not a collision (the overlap it allows is ~1e-24 σ).
+const GRAZING: f64 = 1e-24;
+
+/// Events between time re-basings, in units of N (at least 2^16 events).
+const REBASE_EVERY_N: u64 = 8;
+
+impl<const D: usize> MdEngine<D> {
+    /// Builds the initial state (placement, Maxwellian velocities with zero total momentum,
+    /// melting after a lattice start) and predicts every particle's first event.
+    pub fn new(mixture: &Mixture, config: MdConfig) -> Result<Self, MdError> {
+        if mixture.dim != D {
+            return Err(MdError(format!("dim: the mixture has dim = {}, the engine {}", mixture.dim, D)));
+        }
+        config.validate()?;
+        if !(mixture.phi > 0.0) {
+            return Err(MdError(format!("phi: MD needs a solid fraction > 0, got {}", mixture.phi)));
+        }
+        super::init::build(mixture, config)
+    }
+
+    /// Assembles an engine around placed particles (used by the initial-state builder).
+    pub(crate) fn assemble(
+        mixture: &Mixture,
+        config: MdConfig,
+        box_len: f64,
+        grid_n: usize,
+        particles: Vec<Particle<D>>,
+        rng: Xoshiro256PlusPlus,
+        rules: Vec<PairRule>,
+    ) -> Self {
+        let s = mixture.species();
+        let sigma2 = (0..s * s)
+            .map(|k| {
+                let sigma = mixture.sigma_ij(k / s, k % s);
+                sigma * sigma
+            })
+            .collect();
+        let n = particles.len();
+        let grid = Grid { n: grid_n, len: box_len / grid_n as f64, head: vec![NONE; grid_n.pow(D as u32)], prev: vec![NONE; n], coord: vec![[0; D]; n] };
+        let measurements = Measurements::new(mixture, &config, box_len, n);
+        let mut engine = MdEngine {
+            mixture: mixture.clone(),
+            config,
+            rules,
+            sigma2,
+            box_len,
+            particles,
+            counters: vec![0; n],
+            predictions: vec![Prediction::EMPTY; n],
+            grid,
+            calendar: Calendar { heap: Vec::new(), slot: Vec::new() },
+            now: 0.0,
+            origin: 0.0,
+            events: 0,
+            collisions: 0,
+            pair_collisions: vec![0; s * s],
+            rng,
+            measurements,
+            scratch: Scratch(Vec::with_capacity(27)),
+        };
+        for p in 0..n {
+            let coord = engine.grid.coord_of(&engine.particles[p].pos);
+            engine.grid.coord[p] = coord;
+            engine.insert_in_cell(p);
+        }
+        engine.predict_all();
+        engine.measurements.reset_energy(engine.kinetic_energy(), 0.0);
+        engine
+    }
+
+    /// Number of cells per side for a box of side `box_len`: cells at least `σ_max` wide, at
+    /// least 3 per side, at most `cells_per_particle · N` in all.
+    pub(crate) fn grid_size(box_len: f64, sigma_max: f64, particles: usize, cells_per_particle: f64) -> Result<usize, MdError> {
+        let by_size = (box_len / (sigma_max * (1.0 + 1e-9))).floor() as usize;
+        let by_count = ((cells_per_particle * particles as f64).powf(1.0 / D as f64)).floor() as usize;
+        let n = by_size.min(by_count.max(3));
+        if n < 3 {
+            return Err(MdError(format!(
+                "particles: the box (side {box_len:.4} = {:.3} largest diameters) must hold at least 3 cells per side; use more particles",
+                box_len / sigma_max
+            )));
+        }
+        Ok(n)
+    }
+
+    /// Predicts every particle's events from scratch and builds the calendar.
+    pub(crate) fn predict_all(&mut self) {
+        let n = self.particles.len();
+        for p in 0..n {
+            self.particles[p].time = self.now;
+        }
+        for p in 0..n {
+            self.predictions[p] = Prediction::EMPTY;
+            self.predict_crossing(p);
+            self.predict_collision_full(p);
+        }
+        let keys: Vec<f64> = self.predictions.iter().map(|e| e.key()).collect();
+        self.calendar = Calendar::new(&keys);
+    }
+
+    // -- cells ---------------------------------------------------------------------------------
+
+    #[inline]
+    fn insert_in_cell(&mut self, p: usize) {
+        let cell = self.grid.index(&self.grid.coord[p]);
+        let first = self.grid.head[cell];
+        self.particles[p].next = first;
+        if first != NONE {
+            self.grid.prev[first as usize] = p as u32;
+        }
+        self.grid.prev[p] = NONE;
+        self.grid.head[cell] = p as u32;
+    }
+
+    #[inline]
+    fn remove_from_cell(&mut self, p: usize) {
+        let prev = self.grid.prev[p];
+        let next = self.particles[p].next;
+        if prev == NONE {
+            let cell = self.grid.index(&self.grid.coord[p]);
+            self.grid.head[cell] = next;
+        } else {
+            self.particles[prev as usize].next = next;
+        }
+        if next != NONE {
+            self.grid.prev[next as usize] = prev;
+        }
+    }
+
+    // -- prediction ----------------------------------------------------------------------------
+
+    /// Brings particle `p` to the current time.
+    #[inline(always)]
+    fn advance(&mut self, p: usize) {
+        let particle = &mut self.particles[p];
+        let dt = self.now - particle.time;
+        for k in 0..D {
+            particle.pos[k] += particle.vel[k] * dt;
+        }
+        particle.time = self.now;
+    }
+
+    /// Time at which `p` (up to date) leaves its cell, never before now.
+    #[inline]
+    fn predict_crossing(&mut self, p: usize) {
+        let particle = &self.particles[p];
+        let coord = &self.grid.coord[p];
+        let mut best = f64::INFINITY;
+        let mut code = 0u32;
+        for k in 0..D {
+            let v = particle.vel[k];
+            let c = coord[k] as usize;
+            let t = if v > 0.0 {
+                let upper = if c + 1 == self.grid.n { self.box_len } else { (c + 1) as f64 * self.grid.len };
+                (upper - particle.pos[k]) / v
+            } else if v < 0.0 {
+                (c as f64 * self.grid.len - particle.pos[k]) / v
+            } else {
+                f64::INFINITY
+            };
+            if t < best {
+                best = t;
+                code = 2 * k as u32 + (v > 0.0) as u32;
+            }
+        }
+        let prediction = &mut self.predictions[p];
+        prediction.crossing_time = self.now + best.max(0.0);
+        prediction.crossing = code;
+    }
+
+    /// Scans the given cells for the earliest collision of `p` (up to date) before `best`
+    /// (relative time). Returns the improved `(best, partner)`.
+    #[inline]
+    fn scan(&self, p: usize, cells: &[(u32, [f64; D])], mut best: f64, mut partner: u32) -> (f64, u32) {
+        let me = self.particles[p];
+        let s = self.mixture.species();
+        let row = me.species as usize * s;
+        for (cell, shift) in cells {
+            let mut q = self.grid.head[*cell as usize];
+            while q != NONE {
+                let other = &self.particles[q as usize];
+                let next = other.next;
+                if q as usize != p {
+                    let dt = self.now - other.time;
+                    let mut r = [0.0; D];
+                    let mut v = [0.0; D];
+                    let mut b = 0.0;
+                    for k in 0..D {
+                        r[k] = me.pos[k] - (other.pos[k] + other.vel[k] * dt) - shift[k];
+                        v[k] = me.vel[k] - other.vel[k];
+                        b += r[k] * v[k];
+                    }
+                    if b < 0.0 {
+                        let mut r2 = 0.0;
+                        for k in 0..D {
+                            r2 += r[k] * r[k];
+                        }
+                        let sigma2 = self.sigma2[row + other.species as usize];
+                        let gap = r2 - sigma2;
+                        if gap <= 0.0 {
+                            // At or inside contact and approaching: collide now (unless the
+                            // approach is tangential to rounding, which would not separate).
+                            let mut v2 = 0.0;
+                            for k in 0..D {
+                                v2 += v[k] * v[k];
+                            }
+                            if b * b > GRAZING * r2 * v2 && (0.0 < best || (0.0 == best && q < partner)) {
+                                best = 0.0;
+                                partner = q;
+                            }
+                        } else if gap < -2.0 * b * best {
+                            let mut v2 = 0.0;
+                            for k in 0..D {
+                                v2 += v[k] * v[k];
+                            }
+                            let discriminant = b * b - v2 * gap;
+                            // discriminant = (r·v)² at contact: a contact whose normal velocity is
+                            // at rounding level is no collision.
+                            if discriminant > GRAZING * sigma2 * v2 {
+                                let t = gap / (-b + discriminant.sqrt());
+                                if t < best {
+                                    best = t;
+                                    partner = q;
+                                }
+                            }
+                        }
+                    }
+                }
+                q = next;
+            }
+        }
+        (best, partner)
+    }
+
+    /// Stores the collision found by a scan.
+    #[inline]
+    fn store_collision(&mut self, p: usize, best: f64, partner: u32) {
+        let counter = if partner == NONE { 0 } else { self.counters[partner as usize] };
+        let prediction = &mut self.predictions[p];
+        prediction.partner = partner;
+        prediction.partner_counter = counter;
+        prediction.collision_time = if partner == NONE { f64::INFINITY } else { self.now + best };
+    }
+
+    /// Earliest collision of `p` (up to date) over its whole neighbourhood.
+    fn predict_collision_full(&mut self, p: usize) {
+        let mut cells = std::mem::take(&mut self.scratch.0);
+        self.grid.neighbours(&self.grid.coord[p], self.box_len, None, &mut cells);
+        let (best, partner) = self.scan(p, &cells, f64::INFINITY, NONE);
+        self.scratch.0 = cells;
+        self.store_collision(p, best, partner);
+    }
+
+    #[inline(always)]
+    fn prediction_valid(&self, p: usize) -> bool {
+        let prediction = &self.predictions[p];
+        prediction.partner == NONE || self.counters[prediction.partner as usize] == prediction.partner_counter
+    }
+
+    // -- events ----------------------------------------------------------------------------------
+
+    /// Moves `p` (up to date) into the next cell along its predicted crossing.
+    fn cross(&mut self, p: usize) {
+        let code = self.predictions[p].crossing;
+        let axis = (code / 2) as usize;
+        let up = code % 2 == 1;
+        self.remove_from_cell(p);
+        let c = self.grid.coord[p][axis] as usize;
+        if up {
+            if c + 1 == self.grid.n {
+                self.grid.coord[p][axis] = 0;
+                self.particles[p].pos[axis] -= self.box_len;
+            } else {
+                self.grid.coord[p][axis] = (c + 1) as u32;
+            }
+        } else if c == 0 {
+            self.grid.coord[p][axis] = (self.grid.n - 1) as u32;
+            self.particles[p].pos[axis] += self.box_len;
+        } else {
+            self.grid.coord[p][axis] = (c - 1) as u32;
+        }
+        self.insert_in_cell(p);
+        self.predict_crossing(p);
+        if self.prediction_valid(p) {
+            let mut cells = std::mem::take(&mut self.scratch.0);
+            let layer = (axis, if up { 1 } else { -1 });
+            self.grid.neighbours(&self.grid.coord[p], self.box_len, Some(layer), &mut cells);
+            let stored = &self.predictions[p];
+            let (best0, partner0) = (stored.collision_time - self.now, stored.partner);
+            let (best, partner) = self.scan(p, &cells, best0, partner0);
+            self.scratch.0 = cells;
+            if partner != partner0 {
+                self.store_collision(p, best, partner);
+            }
+        } else {
+            self.predict_collision_full(p);
+        }
+    }
+
+    /// The collision of `a` (particle 1) with `b` (particle 2), both up to date.
+    fn collide(&mut self, a: usize, b: usize) {
+        let (pa, pb) = (self.particles[a], self.particles[b]);
+        let mut r = [0.0; D];
+        let mut r2 = 0.0;
+        for k in 0..D {
+            let mut x = pa.pos[k] - pb.pos[k];
+            x -= self.box_len * (x / self.box_len).round();
+            r[k] = x;
+            r2 += x * x;
+        }
+        let distance = r2.sqrt();
+        // ŝ points from particle 1 to particle 2: ŝ = (r_2 − r_1)/|r_2 − r_1|.
+        let s_hat: [f64; D] = std::array::from_fn(|k| -r[k] / distance);
+        let s = self.mixture.species();
+        let (ia, ib) = (pa.species as usize, pb.species as usize);
+        let rule = self.rules[ia * s + ib];
+        let mut normal_g = 0.0;
+        for k in 0..D {
+            normal_g += s_hat[k] * (pa.vel[k] - pb.vel[k]);
+        }
+        // A pair predicted to collide approaches (r·g < 0); a non-approaching one can only be a
+        // grazing contact lost to rounding and is left alone.
+        if normal_g > 0.0 {
+            let (mut va, mut vb) = (pa.vel, pb.vel);
+            rule.collide(&mut va, &mut vb, &s_hat);
+            let mut virial = 0.0;
+            let mut energy_change = 0.0;
+            for k in 0..D {
+                virial += r[k] * (va[k] - pa.vel[k]);
+                energy_change += rule.mass_1 * (va[k] * va[k] - pa.vel[k] * pa.vel[k])
+                    + rule.mass_2 * (vb[k] * vb[k] - pb.vel[k] * pb.vel[k]);
+            }
+            self.particles[a].vel = va;
+            self.particles[b].vel = vb;
+            self.measurements.collision(self.now, rule.mass_1 * virial, 0.5 * energy_change);
+            self.collisions += 1;
+            let (lo, hi) = if ia <= ib { (ia, ib) } else { (ib, ia) };
+            self.pair_collisions[lo * s + hi] += 1;
+        }
+        self.counters[a] += 1;
+        self.counters[b] += 1;
+    }
+
+    /// Processes the calendar's top event (of particle `p`, at the current time).
+    #[inline]
+    fn process(&mut self, p: usize) {
+        let prediction = self.predictions[p];
+        self.advance(p);
+        if prediction.partner != NONE && prediction.collision_time <= prediction.crossing_time {
+            let q = prediction.partner as usize;
+            if self.counters[q] != prediction.partner_counter {
+                self.predict_collision_full(p);
+                self.calendar.update(p, self.predictions[p].key());
+                return;
+            }
+            self.advance(q);
+            self.collide(p, q);
+            for x in [p, q] {
+                self.predict_crossing(x);
+                self.predict_collision_full(x);
+                self.calendar.update(x, self.predictions[x].key());
+            }
+        } else {
+            self.cross(p);
+            self.calendar.update(p, self.predictions[p].key());
+        }
+    }
+
+    /// Shifts every clock and key by the current time so that the current time becomes 0.
+    pub(crate) fn rebase(&mut self) {
+        let now = self.now;
+        if now == 0.0 {
+            return;
+        }
+        for p in 0..self.particles.len() {
+            self.advance(p);
+            self.particles[p].time = 0.0;
+            let prediction = &mut self.predictions[p];
+            prediction.collision_time -= now;
+            prediction.crossing_time -= now;
+        }
+        self.calendar.shift(now);
+        self.measurements.shift_time(now);
+        self.origin += now;
+        self.now = 0.0;
+    }
+
+    /// Runs until `max_collisions` more collisions have happened, or the absolute time reaches
+    /// `until` (samples due at or before it are taken; the clock then stands at `until`), or
+    /// `max_events` events were processed, whichever comes first. Stops only between events, so
+    /// a run split into several calls is identical to one call.
+    pub fn run(&mut self, max_collisions: u64, until: f64, max_events: u64) -> RunOutcome {
+        let target = self.collisions.saturating_add(max_collisions);
+        let (start_collisions, start_events) = (self.collisions, self.events);
+        let rebase_every = (REBASE_EVERY_N * self.particles.len() as u64).max(1 << 16);
+        let mut frozen = false;
+        loop {
+            if self.collisions >= target || self.events - start_events >= max_events {
+                break;
+            }
+            let stop = until - self.origin;
+            let (time, p) = self.calendar.top();
+            let sample_time = self.measurements.next_sample_time(self.origin);
+            if sample_time <= time && sample_time <= stop {
+                self.now = sample_time;
+                self.take_sample();
+                continue;
+            }
+            if time > stop {
+                if stop.is_finite() && stop > self.now {
+                    self.now = stop;
+                }
+                frozen = time == f64::INFINITY;
+                break;
+            }
+            if time == f64::INFINITY {
+                frozen = true;
+                break;
+            }
+            self.now = time;
+            self.process(p);
+            self.events += 1;
+            if self.events % rebase_every == 0 {
+                self.rebase();
+            }
+        }
+        RunOutcome { collisions: self.collisions - start_collisions, events: self.events - start_events, frozen }
+    }
+
+    fn take_sample(&mut self) {
+        let input = SampleInput {
+            particles: &self.particles,
+            now: self.now,
+            origin: self.origin,
+            box_len: self.box_len,
+            pair_collisions: &self.pair_collisions,
+        };
+        self.measurements.sample(&self.mixture, input);
+    }
+
+    // -- observation (read-only) -----------------------------------------------------------
+
+    /// Absolute time.
+    pub fn time(&self) -> f64 {
+        self.origin + self.now
+    }
+
+    pub fn collisions(&self) -> u64 {
+        self.collisions
+    }
+
+    pub fn events(&self) -> u64 {
+        self.events
+    }
+
+    pub fn box_length(&self) -> f64 {
+        self.box_len
+    }
+
+    pub fn mixture(&self) -> &Mixture {
+        &self.mixture
+    }
+
+    pub fn config(&self) -> &MdConfig {
+        &self.config
+    }
+
+    pub fn measurements(&self) -> &Measurements {
+        &self.measurements
+    }
+
+    /// Cumulative collisions per species pair, `s×s` row-major, upper triangle.
+    pub fn pair_collisions(&self) -> &[u64] {
+        &self.pair_collisions
+    }
+
+    /// Positions at the current time, wrapped into `[0, L)^d`, flat `N·d`.
+    pub fn positions(&self) -> Vec<f64> {
+        let mut out = Vec::with_capacity(self.particles.len() * D);
+        for particle in &self.particles {
+            let dt = self.now - particle.time;
+            for k in 0..D {
+                let mut x = particle.pos[k] + particle.vel[k] * dt;
+                x -= self.box_len * (x / self.box_len).floor();
+                if x >= self.box_len {
+                    x -= self.box_len;
+                }
+                out.push(x);
+            }
+        }
+        out
+    }
+
+    /// Velocities, flat `N·d`.
+    pub fn velocities(&self) -> Vec<f64> {
+        self.particles.iter().flat_map(|p| p.vel).collect()
+    }
+
+    pub fn species_of(&self) -> Vec<u32> {
+        self.particles.iter().map(|p| p.species).collect()
+    }
+
+    /// `Σ ½ m v²`.
+    pub fn kinetic_energy(&self) -> f64 {
+        self.particles
+            .iter()
+            .map(|p| 0.5 * self.mixture.masses[p.species as usize] * p.vel.iter().map(|v| v * v).sum::<f64>())
+            .sum()
+    }
+
+    /// `Σ m v`.
+    pub fn momentum(&self) -> [f64; D] {
+        let mut total = [0.0; D];
+        for p in &self.particles {
+            let m = self.mixture.masses[p.species as usize];
+            for k in 0..D {
+                total[k] += m * p.vel[k];
+            }
+        }
+        total
+    }
+
+    /// `min over pairs of |r_ij|/σ_ij` at the current time (pairs within one cell), with the pair.
+    pub fn min_distance_ratio(&self) -> (f64, usize, usize) {
+        let positions = self.positions();
+        let s = self.mixture.species();
+        let mut best = (f64::INFINITY, 0, 0);
+        let mut cells = Vec::new();
+        for p in 0..self.particles.len() {
+            self.grid.neighbours(&self.grid.coord[p], self.box_len, None, &mut cells);
+            for (cell, _) in &cells {
+                let mut q = self.grid.head[*cell as usize];
+                while q != NONE {
+                    let qi = q as usize;
+                    if qi > p {
+                        let mut r2 = 0.0;
+                        for k in 0..D {
+                            let mut x = positions[p * D + k] - positions[qi * D + k];
+                            x -= self.box_len * (x / self.box_len).round();
+                            r2 += x * x;
+                        }
+                        let sigma2 = self.sigma2[self.particles[p].species as usize * s + self.particles[qi].species as usize];
+                        let ratio = (r2 / sigma2).sqrt();
+                        if ratio < best.0 {
+                            best = (ratio, p, qi);
+                        }
+                    }
+                    q = self.particles[qi].next;
+                }
+            }
+        }
+        best
+    }
+
+    /// Checks the engine's invariants (cell membership, calendar keys, clocks); for tests.
+    pub fn check_invariants(&self) -> Result<(), String> {
+        let n = self.particles.len();
+        let mut seen = vec![false; n];
+        for cell in 0..self.grid.head.len() {
+            let mut q = self.grid.head[cell];
+            let mut prev = NONE;
+            while q != NONE {
+                let qi = q as usize;
+                if seen[qi] {
+                    return Err(format!("particle {qi} appears twice in the cell lists"));
+                }
+                seen[qi] = true;
+                if self.grid.index(&self.grid.coord[qi]) != cell {
+                    return Err(format!("particle {qi} listed in cell {cell} but its coordinates say otherwise"));
+                }
+                if self.grid.prev[qi] != prev {
+                    return Err(format!("particle {qi}: broken back link"));
+                }
+                prev = q;
+                q = self.particles[qi].next;
+            }
+        }
+        if let Some(missing) = seen.iter().position(|s| !s) {
+            return Err(format!("particle {missing} is in no cell"));
+        }
+        let tolerance = 1e-9 * self.grid.len;
+        for p in 0..n {
+            let particle = &self.particles[p];
+            if particle.time > self.now {
+                return Err(format!("particle {p}'s clock is ahead of the current time"));
+            }
+            let dt = self.now - particle.time;
+            for k in 0..D {
+                let x = particle.pos[k] + particle.vel[k] * dt;
+                let c = self.grid.coord[p][k] as f64;
+                if x < c * self.grid.len - tolerance || x > (c + 1.0) * self.grid.len + tolerance {
+                    return Err(format!("particle {p} is outside its cell along axis {k}"));
+                }
+            }
+            if self.calendar.time_of(p) != self.predictions[p].key() {
+                return Err(format!("particle {p}: calendar key differs from its prediction"));
+            }
+            if self.predictions[p].key() < self.now {
+                return Err(format!("particle {p}: event predicted in the past"));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,129 @@
+//! Event-driven molecular dynamics of Δ-model hard disks (d = 2) and spheres (d = 3).
+//!
+//! `N` particles of `s` species in a periodic square/cubic box of side `L = (N/n)^{1/d}`, with
+//! `n` the number density of the mixture's solid fraction φ ([`Mixture::number_density`]).
+//! Particles fly freely between contacts; at every contact the pair's [`PairRule`]
+//! (eqs. 1.1–1.2, the one copy in [`crate::collision`]) is applied with `ŝ` the unit vector
+//! from particle 1 to particle 2. In the elastic limit (α = 1, Δ = 0) this is an ordinary
+//! hard-particle EDMD: energy and momentum are conserved to round-off.
+//!
+//! See [`engine`] for the algorithm, [`measure`] for what is measured, [`checkpoint`] for the
+//! saved state. [`Md`] hides the dimension behind one type for the bindings.
+//!
+//! [`Mixture::number_density`]: crate::mixture::Mixture::number_density
+//! [`PairRule`]: crate::collision::PairRule
+
+mod calendar;
+pub mod checkpoint;
+pub mod engine;
+mod init;
+pub mod measure;
+
+pub use engine::{MdConfig, MdEngine, MdError, Placement, RunOutcome, RANDOM_PLACEMENT_LIMIT};
+pub use measure::{pair_type, HistogramSnapshot, Measurements, PairHistograms, Series};
+
+use crate::mixture::Mixture;
+
+/// An MD simulation of either dimension.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Md {
+    Disks(Box<MdEngine<2>>),
+    Spheres(Box<MdEngine<3>>),
+}
+
+macro_rules! dispatch {
+    ($self:expr, $engine:ident => $body:expr) => {
+        match $self {
+            Md::Disks($engine) => $body,
+            Md::Spheres($engine) => $body,
+        }
+    };
+}
+
+impl Md {
+    /// A new simulation of `mixture` (its `dim` chooses disks or spheres).
+    pub fn new(mixture: &Mixture, config: MdConfig) -> Result<Md, MdError> {
+        match mixture.dim {
+            2 => Ok(Md::Disks(Box::new(MdEngine::<2>::new(mixture, config)?))),
+            3 => Ok(Md::Spheres(Box::new(MdEngine::<3>::new(mixture, config)?))),
+            d => Err(MdError(format!("dim: must be 2 or 3, got {d}"))),
+        }
+    }
+
+    /// Restores a simulation saved with [`Md::to_bytes`].
+    pub fn from_bytes(bytes: &[u8]) -> Result<Md, MdError> {
+        match checkpoint::checkpoint_dimension(bytes)? {
+            2 => Ok(Md::Disks(Box::new(MdEngine::<2>::from_bytes(bytes)?))),
+            3 => Ok(Md::Spheres(Box::new(MdEngine::<3>::from_bytes(bytes)?))),
+            d => Err(MdError(format!("checkpoint: unsupported dimension {d}"))),
+        }
+    }
+
+    pub fn to_bytes(&self) -> Vec<u8> {
+        dispatch!(self, e => e.to_bytes())
+    }
+
+    pub fn dim(&self) -> usize {
+        match self {
+            Md::Disks(_) => 2,
+            Md::Spheres(_) => 3,
+        }
+    }
+
+    /// See [`MdEngine::run`].
+    pub fn run(&mut self, max_collisions: u64, until: f64, max_events: u64) -> RunOutcome {
+        dispatch!(self, e => e.run(max_collisions, until, max_events))
+    }
+
+    pub fn time(&self) -> f64 {
+        dispatch!(self, e => e.time())
+    }
+    pub fn collisions(&self) -> u64 {
+        dispatch!(self, e => e.collisions())
+    }
+    pub fn events(&self) -> u64 {
+        dispatch!(self, e => e.events())
+    }
+    pub fn box_length(&self) -> f64 {
+        dispatch!(self, e => e.box_length())
+    }
+    pub fn particles(&self) -> usize {
+        dispatch!(self, e => e.config().particles)
+    }
+    pub fn mixture(&self) -> &Mixture {
+        dispatch!(self, e => e.mixture())
+    }
+    pub fn config(&self) -> &MdConfig {
+        dispatch!(self, e => e.config())
+    }
+    pub fn measurements(&self) -> &Measurements {
+        dispatch!(self, e => e.measurements())
+    }
+    pub fn pair_collisions(&self) -> &[u64] {
+        dispatch!(self, e => e.pair_collisions())
+    }
+    /// Positions at the current time in `[0, L)^d`, flat `N·d`.
+    pub fn positions(&self) -> Vec<f64> {
+        dispatch!(self, e => e.positions())
+    }
+    /// Velocities, flat `N·d`.
+    pub fn velocities(&self) -> Vec<f64> {
+        dispatch!(self, e => e.velocities())
+    }
+    pub fn species_of(&self) -> Vec<u32> {
+        dispatch!(self, e => e.species_of())
+    }
+    pub fn kinetic_energy(&self) -> f64 {
+        dispatch!(self, e => e.kinetic_energy())
+    }
+    pub fn momentum(&self) -> Vec<f64> {
+        dispatch!(self, e => e.momentum().to_vec())
+    }
+    /// `(min |r_ij|/σ_ij, i, j)` over all pairs at the current time.
+    pub fn min_distance_ratio(&self) -> (f64, usize, usize) {
+        dispatch!(self, e => e.min_distance_ratio())
+    }
+    pub fn check_invariants(&self) -> Result<(), String> {
+        dispatch!(self, e => e.check_invariants())
+    }
+}
