@@ -1,0 +1,628 @@
+"""Event-driven molecular dynamics of Δ-model hard disks (d = 2) and spheres (d = 3).
+
+The engine is in Rust (``deltamix_core::md``): ``N`` particles in a periodic square/cubic box
+of side ``L = (N/n)^{1/d}`` at the system's solid fraction φ, free flight between contacts and
+the Δ-model rule (eqs. 1.1–1.2) at every contact. This module drives it:
+
+* :class:`Simulation` — the stateful object: ``run(collisions=..)`` / ``run(time=..)``,
+  ``positions``, ``velocities``, ``species``, ``snapshot(file.gsd)``, ``save_checkpoint`` /
+  ``Simulation.load_checkpoint``, ``result()``;
+* :func:`run` — one call from a system to a :class:`~deltamix.results.SimulationResult`.
+
+Conventions. "Collisions per particle" ``C`` means every particle takes part in ``C``
+collisions on average: ``C·N/2`` pair collisions in all. Time is in the system's unit
+(length/velocity). Samples are taken at fixed time intervals ``Δt``; by default
+``Δt = sample_every / ν_E`` with ``ν_E`` the Enskog collision frequency per particle at the
+initial temperature (Maxwellians; see :func:`enskog_collision_rates`), so that a sample comes
+about every ``sample_every`` collisions per particle. The initial temperature is, unless given,
+the Enskog steady state of :func:`deltamix.theory.steady_state` (so the transient is short), or
+``T = 1`` when every Δ_ij is zero.
+
+Measured (see ``deltamix_core::md::measure``): ``T_i``, ``κ_i``, cumulative collisions per
+pair, the compressibility factor ``Z = P/(nT)`` from the collisional virial over each sampling
+window, and ``S(k_min)``; pair correlations ``g_ij(r)`` for all pairs and for approaching pairs
+(``(r_1−r_2)·(v_1−v_2) < 0``), normalised by the ideal-gas pair count so that they tend to 1 at
+large ``r`` (the approaching ones by half of it, since half of uncorrelated pairs approach).
+Steady-state averages and their errors come from :mod:`deltamix.analysis`, via
+:class:`~deltamix.results.SimulationResult`, exactly as for DSMC.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import struct
+import sys
+import tempfile
+import time as _time
+from pathlib import Path
+from typing import Callable, Dict, Optional, Union
+
+import numpy as np
+
+from . import __version__
+from ._core import MdSimulation
+from .results import SimulationResult, TimeSeries
+from .system import System
+
+__all__ = [
+    "Simulation",
+    "run",
+    "enskog_collision_rates",
+    "pair_correlations",
+    "contact_values",
+    "HOMOGENEITY_THRESHOLD",
+    "CheckpointError",
+]
+
+#: A state is flagged inhomogeneous when the steady-state average of S(k_min) (total or of any
+#: species) exceeds this. An ideal gas has S = 1 and a homogeneous hard-core fluid S(k→0) < 1;
+#: clusters or demixing at the box scale make it grow with the system size.
+HOMOGENEITY_THRESHOLD = 3.0
+
+_MAGIC = b"DELTAMIX-MD-CHECKPOINT-1\n"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint file that cannot be read (missing, truncated, not a deltamix MD checkpoint)."""
+
+
+def _unit_sphere_volume(dim: int) -> float:
+    """Volume of the d-ball of unit radius: π (2D), 4π/3 (3D)."""
+    return math.pi if dim == 2 else 4.0 * math.pi / 3.0
+
+
+def enskog_collision_rates(system: System, partial_temperatures, *, chi=None) -> np.ndarray:
+    """Collisions per unit time and unit volume between species i and j, shape (s, s).
+
+    For Maxwellians at the partial temperatures ``T_i`` and uncorrelated velocities::
+
+        R_ij = n_i n_j χ_ij σ_ij^{d−1} √2 w_ij π^{(d−1)/2} / Γ(d/2),   w_ij² = T_i/m_i + T_j/m_j,
+
+    halved on the diagonal (each pair counted once). ``chi`` defaults to the system's Enskog
+    ``χ_ij``; pass ``chi=1`` for the Boltzmann rate. In 3D, one species: per-particle frequency
+    ``2R/n = 4 n σ² χ √(πT/m)``.
+    """
+    T = np.asarray(partial_temperatures, dtype=float)
+    d = system.dim
+    n_i = system.partial_densities
+    w = np.sqrt(T[:, None] / system.masses[:, None] + T[None, :] / system.masses[None, :])
+    chi = system.chi if chi is None else np.broadcast_to(np.asarray(chi, dtype=float), (system.species,) * 2)
+    rates = (n_i[:, None] * n_i[None, :] * chi * system.sigma ** (d - 1) * math.sqrt(2.0) * w
+             * math.pi ** ((d - 1) / 2.0) / math.gamma(d / 2.0))
+    rates[np.diag_indices(system.species)] *= 0.5
+    return rates
+
+
+def _pair_types(s: int):
+    return [(i, j) for i in range(s) for j in range(i, s)]
+
+
+def pair_correlations(histograms: dict, counts: np.ndarray, box_length: float, dim: int, *, since: Optional[dict] = None) -> dict:
+    """``g_ij(r)`` from the engine's pair-distance histograms.
+
+    ``counts`` (s,) particles per species. The ideal-gas pair count per sample in the shell
+    ``[r_k, r_{k+1})`` is ``N_i N_j/V · c_d (r_{k+1}^d − r_k^d)`` (``N_i(N_i−1)/2`` pairs for
+    i = j; ``c_d`` the unit-ball volume); ``g_all`` = counts/ideal, ``g_approaching`` =
+    approaching counts/(ideal/2). ``since`` (a histogram snapshot) is subtracted first, giving
+    g over the later part of the run. Returns ``r`` (bin centres), ``edges``, ``pairs`` (list of
+    (i, j)), ``g_all`` and ``g_approaching`` (types, bins), ``samples``, and the raw counts.
+    """
+    all_counts = np.asarray(histograms["all"], dtype=float)
+    approaching = np.asarray(histograms["approaching"], dtype=float)
+    samples = int(histograms["samples"])
+    if since is not None:
+        all_counts = all_counts - np.asarray(since["all"], dtype=float)
+        approaching = approaching - np.asarray(since["approaching"], dtype=float)
+        samples -= int(since["samples"])
+    bins = all_counts.shape[1]
+    edges = np.linspace(0.0, float(histograms["range"]), bins + 1)
+    shell = _unit_sphere_volume(dim) * np.diff(edges**dim)
+    volume = box_length**dim
+    s = len(counts)
+    pairs = _pair_types(s)
+    ideal = np.empty((len(pairs), bins))
+    for t, (i, j) in enumerate(pairs):
+        number = counts[i] * (counts[i] - 1) / 2.0 if i == j else counts[i] * counts[j]
+        ideal[t] = number / volume * shell * max(samples, 1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        g_all = all_counts / ideal
+        g_approaching = approaching / (0.5 * ideal)
+    return {
+        "r": 0.5 * (edges[1:] + edges[:-1]), "edges": edges, "pairs": pairs, "samples": samples,
+        "g_all": g_all, "g_approaching": g_approaching, "counts_all": all_counts,
+        "counts_approaching": approaching, "ideal": ideal,
+    }
+
+
+def contact_values(correlations: dict, sigma: np.ndarray, *, width: float) -> Dict[str, np.ndarray]:
+    """Contact values ``χ_ij = g_ij(σ_ij⁺)``: a straight line fitted (weighted by the Poisson
+    errors of the counts) to the bins within ``width`` above ``σ_ij``, evaluated at ``σ_ij``.
+
+    Returns ``approaching``, ``all`` (s, s) and their standard errors ``approaching_err``,
+    ``all_err`` (from the Poisson counts; time correlation between g-samples is not included).
+    """
+    s = sigma.shape[0]
+    out = {key: np.full((s, s), np.nan) for key in ("approaching", "all", "approaching_err", "all_err")}
+    edges, r = correlations["edges"], correlations["r"]
+    for t, (i, j) in enumerate(correlations["pairs"]):
+        window = (edges[:-1] >= sigma[i, j] * (1 - 1e-12)) & (edges[1:] <= sigma[i, j] + width * (1 + 1e-12))
+        for key, counts, scale in (
+            ("approaching", correlations["counts_approaching"][t], 0.5 * correlations["ideal"][t]),
+            ("all", correlations["counts_all"][t], correlations["ideal"][t]),
+        ):
+            c, ideal, x = counts[window], scale[window], r[window] - sigma[i, j]
+            if c.size < 2 or np.any(c <= 0):
+                continue
+            g = c / ideal
+            weight = ideal**2 / c  # 1/var(g) for Poisson counts
+            design = np.stack([np.ones_like(x), x], axis=1)
+            normal = design.T @ (design * weight[:, None])
+            covariance = np.linalg.inv(normal)
+            coefficients = covariance @ (design.T @ (weight * g))
+            out[key][i, j] = out[key][j, i] = coefficients[0]
+            out[key + "_err"][i, j] = out[key + "_err"][j, i] = math.sqrt(covariance[0, 0])
+    return out
+
+
+def _default_temperature(system: System) -> float:
+    """The Enskog steady temperature when there is one (short transient), else 1."""
+    if system.delta_scale == 0:
+        return 1.0
+    unit = 0.5 * system.mean_mass * system.delta_scale**2
+    try:
+        from . import theory
+
+        return float(theory.steady_state(system).T_star) * unit
+    except Exception:  # no steady state (e.g. α = 1 with Δ > 0 heats forever): start at the Δ scale
+        return unit
+
+
+def _atomic_write(path: Path, data: bytes) -> None:
+    """Writes ``data`` to a temporary file beside ``path``, syncs it and renames it over ``path``:
+    a crash leaves either the old file or the new one, never a partial one."""
+    path = Path(path)
+    directory = path.resolve().parent
+    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    try:
+        with os.fdopen(handle, "wb") as file:
+            file.write(data)
+            file.flush()
+            os.fsync(file.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        if os.path.exists(temporary):
+            os.unlink(temporary)
+        raise
+    try:
+        directory_handle = os.open(directory, os.O_RDONLY)
+    except OSError:  # pragma: no cover - platforms without directory handles
+        return
+    try:
+        os.fsync(directory_handle)
+    finally:
+        os.close(directory_handle)
+
+
+class Simulation:
+    """A stateful event-driven MD simulation of ``system`` with ``particles`` particles.
+
+    Parameters
+    ----------
+    system : System
+        The mixture; needs ``phi > 0``. The box side follows from N and φ.
+    particles : int
+        ``N ≥ 2``; species counts are ``round(x_i N)`` (summing to N). The box must hold at least
+        3 cells of the largest diameter per side.
+    seed : int
+        Seeds the initial positions and velocities (the dynamics itself is deterministic).
+    temperature : float, optional
+        Initial ``T`` (all species Maxwellian at it, zero total momentum). Default: see module.
+    sample_every : float
+        Sampling interval in collisions per particle (converted to a fixed time interval with
+        the Enskog frequency at the initial temperature); ignored if ``sample_interval`` is given.
+    sample_interval : float, optional
+        Sampling interval in time units.
+    gr_every : int
+        ``g_ij(r)`` is accumulated every ``gr_every`` samples (0: never).
+    gr_range, gr_bins : float, int
+        Histogram range in units of the largest diameter, and number of bins.
+    placement : {"auto", "random", "lattice"}
+        Random sequential addition (auto: up to φ = 0.45 in 2D, 0.30 in 3D) or a lattice start
+        melted with ``melt_collisions_per_particle`` elastic collisions per particle.
+    cells_per_particle : float
+        Upper bound on cells per particle of the cell grid (cells are at least σ_max wide).
+    """
+
+    def __init__(
+        self,
+        system: System,
+        particles: int,
+        *,
+        seed: int = 0,
+        temperature: Optional[float] = None,
+        sample_every: float = 0.5,
+        sample_interval: Optional[float] = None,
+        gr_every: int = 10,
+        gr_range: float = 3.0,
+        gr_bins: int = 300,
+        placement: str = "auto",
+        melt_collisions_per_particle: float = 50.0,
+        cells_per_particle: float = 1.0,
+    ):
+        if not isinstance(system, System):
+            raise TypeError("system: must be a deltamix.System")
+        if system.phi <= 0:
+            raise ValueError(f"phi: MD needs a solid fraction > 0, got {system.phi!r}")
+        if isinstance(particles, bool) or not isinstance(particles, (int, np.integer)) or particles < 2:
+            raise ValueError(f"particles: must be an integer >= 2, got {particles!r}")
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
+            raise ValueError(f"seed: must be an integer in [0, 2^64), got {seed!r}")
+        if temperature is None:
+            temperature = _default_temperature(system)
+        if not (math.isfinite(temperature) and temperature > 0):
+            raise ValueError(f"temperature: must be finite and > 0, got {temperature!r}")
+        if sample_interval is None:
+            if not (math.isfinite(sample_every) and sample_every > 0):
+                raise ValueError(f"sample_every: must be > 0 collisions per particle, got {sample_every!r}")
+            rates = enskog_collision_rates(system, np.full(system.species, temperature))
+            per_particle = 2.0 * rates.sum() / system.number_density
+            sample_interval = sample_every / per_particle
+        if isinstance(gr_every, bool) or not isinstance(gr_every, (int, np.integer)) or gr_every < 0:
+            raise ValueError(f"gr_every: must be an integer >= 0, got {gr_every!r}")
+        arguments = system.core_arguments()
+        engine = MdSimulation(
+            arguments["dim"], arguments["masses"], arguments["diameters"], arguments["fractions"], arguments["phi"],
+            arguments["alpha"], arguments["delta"], arguments["chi"], int(particles), seed=int(seed),
+            temperature=float(temperature), sample_interval=float(sample_interval), placement=placement,
+            melt_collisions_per_particle=float(melt_collisions_per_particle), gr_every=int(gr_every),
+            gr_range=float(gr_range), gr_bins=int(gr_bins), cells_per_particle=float(cells_per_particle),
+        )
+        self._setup(engine, system, wall_seconds=0.0, interrupted=False)
+
+    def _setup(self, engine: MdSimulation, system: System, *, wall_seconds: float, interrupted: bool) -> None:
+        self._engine = engine
+        self.system = system
+        self.wall_seconds = wall_seconds
+        self.interrupted = interrupted
+
+    # -- running ---------------------------------------------------------------------------
+
+    def run(self, collisions: Optional[int] = None, time: Optional[float] = None) -> int:
+        """Runs ``collisions`` more pair collisions and/or for ``time`` more time units, whichever
+        ends first. Returns the number of collisions done. Ctrl-C stops cleanly between two
+        events (the state stays valid: save it, or run on) and raises KeyboardInterrupt."""
+        if collisions is not None and (isinstance(collisions, bool) or not isinstance(collisions, (int, np.integer)) or collisions < 0):
+            raise ValueError(f"collisions: must be an integer >= 0, got {collisions!r}")
+        start = _time.perf_counter()
+        try:
+            done, _frozen = self._engine.run(None if collisions is None else int(collisions), time)
+        except KeyboardInterrupt:
+            self.interrupted = True
+            raise
+        finally:
+            self.wall_seconds += _time.perf_counter() - start
+        return done
+
+    # -- state ----------------------------------------------------------------------------------
+
+    @property
+    def particles(self) -> int:
+        return self._engine.particles
+
+    @property
+    def dim(self) -> int:
+        return self._engine.dim
+
+    @property
+    def time(self) -> float:
+        return self._engine.time
+
+    @property
+    def collisions(self) -> int:
+        """Pair collisions so far."""
+        return self._engine.collisions
+
+    @property
+    def collisions_per_particle(self) -> float:
+        return 2.0 * self._engine.collisions / self._engine.particles
+
+    @property
+    def events(self) -> int:
+        return self._engine.events
+
+    @property
+    def box_length(self) -> float:
+        return self._engine.box_length
+
+    @property
+    def seed(self) -> int:
+        return self._engine.seed
+
+    @property
+    def sample_interval(self) -> float:
+        return self._engine.sample_interval
+
+    @property
+    def positions(self) -> np.ndarray:
+        """Positions now, shape (N, d), in ``[0, L)``."""
+        return self._engine.positions()
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """Velocities, shape (N, d)."""
+        return self._engine.velocities()
+
+    @property
+    def species(self) -> np.ndarray:
+        """Species index of each particle, shape (N,)."""
+        return self._engine.species()
+
+    @property
+    def species_counts(self) -> np.ndarray:
+        return np.bincount(self.species, minlength=self.system.species)
+
+    @property
+    def kinetic_energy(self) -> float:
+        return self._engine.kinetic_energy
+
+    @property
+    def momentum(self) -> np.ndarray:
+        return self._engine.momentum()
+
+    def min_distance_ratio(self) -> float:
+        """``min_{pairs} |r_ij|/σ_ij`` now (≥ 1 up to rounding: no overlaps)."""
+        return self._engine.min_distance_ratio()[0]
+
+    def check_invariants(self) -> None:
+        """Raises RuntimeError if an internal invariant of the engine is broken."""
+        self._engine.check_invariants()
+
+    def same_state(self, other: "Simulation") -> bool:
+        """True if both engines are in exactly the same state (every bit)."""
+        return self._engine.same_state(other._engine)
+
+    def config(self) -> dict:
+        return dict(self._engine.config())
+
+    # -- snapshots and checkpoints ----------------------------------------------------------
+
+    def snapshot(self, gsd_file: Union[str, Path], *, mode: Optional[str] = None) -> None:
+        """Appends the current configuration to a GSD (HOOMD schema) file that OVITO opens.
+
+        Types are the species (``"1"``, ``"2"``, ...), with per-particle diameters, masses and
+        velocities; positions centred in the box ``[−L/2, L/2)``; in 2D the box has ``Lz = 0``
+        and ``dimensions = 2``. ``mode`` defaults to append (``"a"``) if the file exists, else
+        create (``"w"``). The frame's step is the number of collisions.
+        """
+        import gsd.hoomd
+
+        path = Path(gsd_file)
+        if mode is None:
+            mode = "a" if path.exists() and path.stat().st_size > 0 else "w"
+        frame = gsd.hoomd.Frame()
+        frame.configuration.step = int(self.collisions)
+        frame.configuration.dimensions = self.dim
+        L = self.box_length
+        frame.configuration.box = [L, L, L if self.dim == 3 else 0.0, 0.0, 0.0, 0.0]
+        n = self.particles
+        positions = np.zeros((n, 3), dtype=np.float32)
+        positions[:, : self.dim] = self.positions - 0.5 * L
+        velocities = np.zeros((n, 3), dtype=np.float32)
+        velocities[:, : self.dim] = self.velocities
+        species = self.species
+        frame.particles.N = n
+        frame.particles.types = [str(i + 1) for i in range(self.system.species)]
+        frame.particles.typeid = species.astype(np.uint32)
+        frame.particles.position = positions
+        frame.particles.velocity = velocities
+        frame.particles.diameter = self.system.diameters[species].astype(np.float32)
+        frame.particles.mass = self.system.masses[species].astype(np.float32)
+        with gsd.hoomd.open(str(path), mode) as trajectory:
+            trajectory.append(frame)
+
+    def checkpoint_bytes(self) -> bytes:
+        """The complete state (engine, system, bookkeeping) as bytes."""
+        meta = json.dumps({
+            "version": __version__, "system": self.system.to_dict(), "wall_seconds": self.wall_seconds,
+            "interrupted": self.interrupted,
+        }).encode()
+        return _MAGIC + struct.pack("<Q", len(meta)) + meta + self._engine.to_bytes()
+
+    def save_checkpoint(self, path: Union[str, Path]) -> None:
+        """Writes the checkpoint atomically (temporary file, fsync, rename)."""
+        _atomic_write(Path(path), self.checkpoint_bytes())
+
+    @classmethod
+    def from_checkpoint_bytes(cls, data: bytes) -> "Simulation":
+        if not data.startswith(_MAGIC) or len(data) < len(_MAGIC) + 8:
+            raise CheckpointError("checkpoint: not a deltamix MD checkpoint")
+        (length,) = struct.unpack("<Q", data[len(_MAGIC): len(_MAGIC) + 8])
+        start = len(_MAGIC) + 8
+        try:
+            meta = json.loads(data[start: start + length])
+            system = System.from_dict(meta["system"])
+            engine = MdSimulation.from_bytes(data[start + length:])
+        except (ValueError, KeyError) as error:
+            raise CheckpointError(f"checkpoint: unreadable ({error})") from None
+        simulation = cls.__new__(cls)
+        simulation._setup(engine, system, wall_seconds=float(meta.get("wall_seconds", 0.0)),
+                          interrupted=bool(meta.get("interrupted", False)))
+        return simulation
+
+    @classmethod
+    def load_checkpoint(cls, path: Union[str, Path]) -> "Simulation":
+        """Restores a simulation written by :meth:`save_checkpoint`."""
+        try:
+            data = Path(path).read_bytes()
+        except OSError as error:
+            raise CheckpointError(f"checkpoint: cannot read {path}: {error.strerror}") from None
+        return cls.from_checkpoint_bytes(data)
+
+    # -- measurements -------------------------------------------------------------------------
+
+    def series(self) -> TimeSeries:
+        """The sampled time series; extras ``compressibility_factor`` (n,),
+        ``structure_factor_kmin`` (n,) and ``structure_factor_kmin_species`` (n, s)."""
+        raw = self._engine.series()
+        structure = raw["structure_factor"]
+        return TimeSeries(
+            time=raw["time"], partial_temperatures=raw["partial_temperatures"], kurtosis=raw["kurtosis"],
+            collisions=raw["collisions"].astype(np.int64),
+            extra={
+                "compressibility_factor": raw["compressibility_factor"],
+                "structure_factor_kmin": structure[:, 0],
+                "structure_factor_kmin_species": structure[:, 1:],
+            },
+        )
+
+    def pair_correlations(self, *, from_sample: int = 0) -> dict:
+        """``g_ij(r)`` (see :func:`pair_correlations`) accumulated after the series had
+        ``from_sample`` samples (to the nearest earlier histogram snapshot)."""
+        histograms = self._engine.histograms()
+        since = None
+        for snapshot in histograms["snapshots"]:
+            if snapshot["series_len"] <= from_sample:
+                since = snapshot
+        return pair_correlations(histograms, self.species_counts, self.box_length, self.dim, since=since)
+
+    def write_pair_correlations(self, path: Union[str, Path], *, from_sample: int = 0) -> None:
+        """Writes g_ij(r) as CSV: ``r``, then ``g_all_ij`` and ``g_approaching_ij`` per pair (1-based)."""
+        g = self.pair_correlations(from_sample=from_sample)
+        names = ["r"]
+        columns = [g["r"]]
+        for t, (i, j) in enumerate(g["pairs"]):
+            names += [f"g_all_{i + 1}{j + 1}", f"g_approaching_{i + 1}{j + 1}"]
+            columns += [g["g_all"][t], g["g_approaching"][t]]
+        table = np.stack(columns, axis=1)
+        lines = [",".join(names)] + [",".join(f"{v:.10g}" for v in row) for row in table]
+        _atomic_write(Path(path), ("\n".join(lines) + "\n").encode())
+
+    def result(self, *, parameters: Optional[dict] = None) -> SimulationResult:
+        """The :class:`SimulationResult`: averages over the detected steady state, plus in
+        ``extra``: ``chi_measured`` (contact values from g_ij of approaching pairs and of all
+        pairs, and from the collision frequencies), ``chi_enskog``, ``homogeneous``."""
+        params = {
+            "particles": self.particles, "collisions_per_particle": self.collisions_per_particle,
+            "box_length": self.box_length, "sample_interval": self.sample_interval, "time": self.time,
+            "events": self.events,
+        }
+        params.update({k: v for k, v in self.config().items() if k not in ("particles", "seed")})
+        if parameters:
+            params.update(parameters)
+        result = SimulationResult(
+            system=self.system, method="md", parameters=params, seed=self.seed, version=__version__,
+            series=self.series(), collisions=self.collisions, wall_seconds=self.wall_seconds,
+            interrupted=self.interrupted,
+        )
+        result.extra.update(self._measured_extras(result))
+        return result
+
+    def _measured_extras(self, result: SimulationResult) -> dict:
+        system = self.system
+        s = system.species
+        series = result.series
+        start = int(result.start)
+        extra: dict = {"chi_enskog": system.chi.tolist()}
+        chi: dict = {}
+        if self._engine.histograms()["samples"] > 0:
+            g = self.pair_correlations(from_sample=start)
+            width = 0.05 * float(np.max(system.diameters))
+            contact = contact_values(g, system.sigma, width=width)
+            chi.update({key: value.tolist() for key, value in contact.items()})
+            chi["g_samples"] = g["samples"]
+        # From collision frequencies: measured collisions over the averaged window divided by the
+        # Boltzmann (χ = 1) count at the measured partial temperatures, Maxwellians assumed.
+        if len(series) - start >= 2:
+            counts = series.collisions[-1] - series.collisions[start]
+            volume = self.box_length**system.dim
+            expected = np.zeros((s, s))
+            for k in range(start + 1, len(series)):
+                dt = series.time[k] - series.time[k - 1]
+                expected += enskog_collision_rates(system, series.partial_temperatures[k], chi=1.0) * volume * dt
+            with np.errstate(invalid="ignore", divide="ignore"):
+                frequency = np.where(np.triu(np.ones((s, s))) > 0, counts / expected, 0.0)
+            frequency = frequency + np.triu(frequency, 1).T
+            chi["frequency"] = frequency.tolist()
+        extra["chi_measured"] = chi
+        tail = series.extra["structure_factor_kmin_species"][start:]
+        worst = float(max(np.mean(series.extra["structure_factor_kmin"][start:]), *np.mean(tail, axis=0))) if len(tail) else float("nan")
+        extra["structure_factor_kmin_max"] = worst
+        extra["homogeneous"] = bool(worst <= HOMOGENEITY_THRESHOLD) if math.isfinite(worst) else None
+        return extra
+
+
+def run(
+    system: System,
+    particles: int,
+    collisions_per_particle: float,
+    seed: int = 0,
+    *,
+    snapshots: Optional[Union[str, Path]] = None,
+    snapshot_every: Optional[float] = None,
+    checkpoint: Optional[Union[str, Path]] = None,
+    resume: Optional[Union[str, Path]] = None,
+    gij: Optional[Union[str, Path]] = None,
+    progress: Optional[Callable[[int, int], None]] = None,
+    **options,
+) -> SimulationResult:
+    """Runs MD of ``system`` for ``collisions_per_particle`` (``C``: ``C·N/2`` pair collisions)
+    and returns the :class:`SimulationResult` (``method = "md"``).
+
+    ``resume``: continue the checkpoint instead of starting anew (``system`` must equal the
+    checkpoint's, ``particles`` its N; ``seed`` and ``options`` are those of the checkpoint);
+    ``C`` more collisions per particle are run. ``checkpoint``: written (atomically) at the end,
+    and on Ctrl-C, after which the interrupted result is returned (``interrupted = True``).
+    ``snapshots``: a GSD file, a frame every ``snapshot_every`` collisions per particle (default:
+    the start and the end only). ``gij``: CSV file for g_ij(r) over the averaged window.
+    ``progress(done, total)`` is called between chunks. ``options`` go to :class:`Simulation`.
+    A run of 2C and a run of C resumed for C give identical results (wall time aside).
+    """
+    if not (isinstance(collisions_per_particle, (int, float, np.integer, np.floating)) and math.isfinite(collisions_per_particle)
+            and collisions_per_particle >= 0):
+        raise ValueError(f"collisions_per_particle: must be a number >= 0, got {collisions_per_particle!r}")
+    if snapshot_every is not None and not (math.isfinite(snapshot_every) and snapshot_every > 0):
+        raise ValueError(f"snapshot_every: must be > 0 collisions per particle, got {snapshot_every!r}")
+    if resume is not None:
+        simulation = Simulation.load_checkpoint(resume)
+        if simulation.system != system:
+            raise ValueError(f"resume: the checkpoint {resume} holds a different system than the one given")
+        if simulation.particles != particles:
+            raise ValueError(f"particles: the checkpoint {resume} has N = {simulation.particles}, got {particles}")
+        simulation.interrupted = False
+    else:
+        simulation = Simulation(system, particles, seed=seed, **options)
+    total = int(round(collisions_per_particle * particles / 2.0))
+    chunk = max(1, total // 100)
+    if snapshots is not None and snapshot_every is not None:
+        chunk = max(1, int(round(snapshot_every * particles / 2.0)))
+    done = 0
+    if snapshots is not None and resume is None:
+        simulation.snapshot(snapshots, mode="w")
+    try:
+        while done < total:
+            step = min(chunk, total - done)
+            ran = simulation.run(collisions=step)
+            done += ran
+            if snapshots is not None and snapshot_every is not None:
+                simulation.snapshot(snapshots)
+            if progress is not None:
+                progress(done, total)
+            if ran < step:  # frozen: nothing can happen any more
+                break
+    except KeyboardInterrupt:
+        simulation.interrupted = True
+    if snapshots is not None and snapshot_every is None:
+        simulation.snapshot(snapshots)
+    if checkpoint is not None:
+        simulation.save_checkpoint(checkpoint)
+    result = simulation.result()
+    if gij is not None and simulation._engine.histograms()["samples"] > 0:
+        simulation.write_pair_correlations(gij, from_sample=int(result.start))
+        result.extra["gij_file"] = str(gij)
+    if checkpoint is not None:
+        result.extra["checkpoint_file"] = str(checkpoint)
+    if snapshots is not None:
+        result.extra["snapshots_file"] = str(snapshots)
+    return result
