@@ -13,6 +13,7 @@ import csv
 import json
 import math
 import sys
+import time
 from pathlib import Path
 from typing import List, Optional, Sequence
 
@@ -172,6 +173,120 @@ def command_theory(args) -> int:
     return 0
 
 
+class _ProgressBar:
+    """A progress bar on stderr, redrawn at most every 0.2 s (only when stderr is a terminal)."""
+
+    def __init__(self, label: str):
+        self.label = label
+        self.enabled = sys.stderr.isatty()
+        self.start = time.perf_counter()
+        self.last = 0.0
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if now - self.last < 0.2 and done < total:
+            return
+        self.last = now
+        fraction = done / total if total else 1.0
+        filled = int(30 * fraction)
+        elapsed = now - self.start
+        sys.stderr.write(
+            f"\r{self.label} [{'#' * filled}{'.' * (30 - filled)}] {100 * fraction:5.1f}%  "
+            f"{done:.3g}/{total:.3g} collisions  {elapsed:.1f} s"
+        )
+        if done >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled and self.last:
+            sys.stderr.write("\n")
+
+
+def _md_table(result) -> str:
+    averages = result.averages()
+    system = result.system
+    extra = result.extra
+
+    def value(name: str, index=None) -> str:
+        mean, error = averages.get(name), averages.get(f"{name}_err")
+        if index is not None and mean is not None:
+            mean, error = mean[index], error[index]
+        if mean is None:
+            return "null"
+        return f"{mean:.6g} ± {error:.2g}" if error is not None else f"{mean:.6g}"
+
+    lines = [
+        f"deltamix {__version__} — event-driven MD (d = {system.dim}, s = {system.species}, φ = {system.phi:g}, "
+        f"N = {result.parameters['particles']}, seed = {result.seed})"
+        + ("  [interrupted]" if result.interrupted else ""),
+        f"  collisions    = {result.collisions} ({result.parameters['collisions_per_particle']:.6g} per particle), "
+        f"time = {result.parameters['time']:.6g}, wall = {result.wall_seconds:.3g} s",
+        f"  averaged from t = {result.averaged_from_time:.6g} (sample {result.start} of {len(result.series)})",
+        f"  T*            = {value('T_star')}",
+    ]
+    if system.species == 2:
+        lines.append(f"  T_1/T_2       = {value('T_ratio')}")
+    lines.append(f"  Z = P/(nT)    = {value('compressibility_factor')}")
+    for i in range(system.species):
+        lines.append(f"  species {i + 1}: gamma = {value('gamma', i)}, kurtosis = {value('kurtosis', i)}")
+    chi = extra.get("chi_measured", {})
+    lines.append("  chi_ij (Enskog | approaching-pair contact | collision frequency):")
+    for i in range(system.species):
+        for j in range(i, system.species):
+            contact = chi.get("approaching")
+            frequency = chi.get("frequency")
+            cells = [f"{system.chi[i][j]:.4f}",
+                     "n/a" if contact is None or contact[i][j] is None else f"{contact[i][j]:.4f}",
+                     "n/a" if frequency is None else f"{frequency[i][j]:.4f}"]
+            lines.append(f"    {i + 1}{j + 1}: " + " | ".join(cells))
+    homogeneous = extra.get("homogeneous")
+    lines.append(f"  homogeneous   = {homogeneous} (max S(k_min) = {extra.get('structure_factor_kmin_max', float('nan')):.3g})")
+    for key in ("gij_file", "checkpoint_file", "snapshots_file"):
+        if key in extra:
+            lines.append(f"  {key.replace('_', ' ')}: {extra[key]}")
+    return "\n".join(lines)
+
+
+def command_md(args) -> int:
+    from . import md
+
+    system = load_system(args.system)
+    if system.phi <= 0:
+        raise UsageError(f"{args.system}: phi: MD needs a solid fraction > 0 (the box size follows from it), got {system.phi!r}")
+    if args.snapshot_every is not None and args.snapshots is None:
+        raise UsageError("--snapshot-every: needs --snapshots FILE.gsd")
+    if args.resume is not None and not Path(args.resume).is_file():
+        raise UsageError(f"--resume: no such file: {args.resume}")
+    for option, path in (("--checkpoint", args.checkpoint), ("--snapshots", args.snapshots), ("--gij", args.gij)):
+        if path is not None and not Path(path).resolve().parent.is_dir():
+            raise UsageError(f"{option}: directory does not exist: {Path(path).resolve().parent}")
+    progress = _ProgressBar("md")
+    try:
+        result = md.run(
+            system, args.particles, args.collisions_per_particle, args.seed,
+            snapshots=args.snapshots, snapshot_every=args.snapshot_every, checkpoint=args.checkpoint,
+            resume=args.resume, gij=args.gij, progress=progress,
+        )
+    except ValueError as error:  # bad parameters, refused before anything is written
+        raise UsageError(str(error)) from None
+    progress.close()
+    if args.json:
+        print(result.to_json())
+    else:
+        print(_md_table(result))
+    if result.interrupted:
+        where = f"; checkpoint written to {args.checkpoint}" if args.checkpoint else " (no --checkpoint: state not saved)"
+        sys.stderr.write(
+            f"deltamix md: interrupted after {result.collisions} collisions "
+            f"({result.parameters['collisions_per_particle']:.6g} per particle){where}\n"
+        )
+        return 130
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="deltamix", description="Kinetic theory and simulation of Δ-model granular mixtures.")
     parser.add_argument("--version", action="version", version=f"deltamix {__version__}")
@@ -186,6 +301,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="sweep one parameter (alpha, delta, phi, mass_ratio, diameter_ratio, x1, alpha_IJ, delta_IJ); prints CSV",
     )
     theory_parser.set_defaults(handler=command_theory)
+
+    md_parser = commands.add_parser("md", help="event-driven molecular dynamics (hard disks/spheres)")
+    md_parser.add_argument("system", metavar="SYSTEM.toml")
+    md_parser.add_argument("--particles", metavar="N", required=True, type=positive_int("--particles", 2))
+    md_parser.add_argument("--collisions-per-particle", metavar="C", required=True, type=positive_float("--collisions-per-particle"),
+                           help="each particle takes part in C collisions on average (C·N/2 in all)")
+    md_parser.add_argument("--seed", metavar="S", type=positive_int("--seed", 0), default=0)
+    md_parser.add_argument("--json", action="store_true", help="print one JSON object")
+    md_parser.add_argument("--snapshots", metavar="FILE.gsd", help="GSD trajectory (OVITO reads it)")
+    md_parser.add_argument("--snapshot-every", metavar="C", type=positive_float("--snapshot-every"),
+                           help="a frame every C collisions per particle (default: first and last)")
+    md_parser.add_argument("--checkpoint", metavar="FILE", help="write the complete state at the end and on Ctrl-C")
+    md_parser.add_argument("--resume", metavar="FILE", help="continue this checkpoint for C more collisions per particle")
+    md_parser.add_argument("--gij", metavar="FILE.csv", help="write g_ij(r) (all and approaching pairs) over the averaged window")
+    md_parser.set_defaults(handler=command_md)
 
     from . import reproduce
 

@@ -265,7 +265,9 @@ impl PairHistograms {
                 }
             }
         };
-        let grid_n = (box_len / self.range).floor() as usize;
+        // Cells at least r_max wide, and no more cells than particles (dilute systems).
+        let by_count = (n as f64).powf(1.0 / D as f64).floor() as usize;
+        let grid_n = ((box_len / self.range).floor() as usize).min(by_count.max(3));
         if grid_n < 3 {
             for p in 0..n {
                 for q in p + 1..n {
