@@ -132,24 +132,31 @@ def _theory_table(result: theory.SteadyState) -> str:
 
 
 def _sweep_rows(system: System, name: str, values: np.ndarray, approximation: str) -> List[dict]:
+    """One row per value; a value without a steady state gets a row with its reason in ``note``."""
     try:
         systems = [system.with_parameter(name, float(v)) for v in values]
     except SystemError as error:
         raise UsageError(f"--vary: {error}") from None
+    reasons = [theory.why_no_steady_state(s) for s in systems]
+    solvable = [s for s, reason in zip(systems, reasons) if reason is None]
     if approximation == "maxwellian":
-        results = theory.steady_states(systems)
+        solved = iter(theory.steady_states(solvable))
     else:
-        results = [theory.steady_state(s, approximation=approximation) for s in systems]
+        solved = iter([theory.steady_state(s, approximation=approximation) for s in solvable])
     rows = []
-    for value, result in zip(values, results):
-        row = {name: float(value), "T_star": result.T_star, "scaled_T": result.scaled_temperature, "T_ratio": result.T_ratio}
-        for i, g in enumerate(result.gamma):
-            row[f"gamma_{i + 1}"] = float(g)
-        if result.kurtosis is not None:
-            for i, k in enumerate(result.kurtosis):
-                row[f"kurtosis_{i + 1}"] = float(k)
-        row["residual"] = result.residual
-        row["converged"] = result.converged
+    for value, reason in zip(values, reasons):
+        row = {name: float(value), "T_star": None, "scaled_T": None, "T_ratio": None}
+        row.update({f"gamma_{i + 1}": None for i in range(system.species)})
+        if approximation != "maxwellian":
+            row.update({f"kurtosis_{i + 1}": None for i in range(system.species)})
+        row.update(residual=None, converged=False, note=reason or "")
+        if reason is None:
+            result = next(solved)
+            row.update(T_star=result.T_star, scaled_T=result.scaled_temperature, T_ratio=result.T_ratio,
+                       residual=result.residual, converged=result.converged)
+            row.update({f"gamma_{i + 1}": float(g) for i, g in enumerate(result.gamma)})
+            if result.kurtosis is not None:
+                row.update({f"kurtosis_{i + 1}": float(k) for i, k in enumerate(result.kurtosis)})
         rows.append(row)
     return rows
 

@@ -39,7 +39,7 @@ try:  # Python ≥ 3.11
 except ModuleNotFoundError:  # pragma: no cover - exercised on 3.9/3.10 only
     import tomli as _toml  # type: ignore[no-redef]
 
-__all__ = ["System", "SystemError", "PHI_MAX", "FRACTION_TOLERANCE"]
+__all__ = ["System", "SystemError", "PHI_MAX", "FRACTION_TOLERANCE", "contact_values"]
 
 #: Densest packing fractions: hexagonal disks, FCC spheres. ``phi`` must lie in ``[0, PHI_MAX[dim])``.
 PHI_MAX = {2: math.pi / (2.0 * math.sqrt(3.0)), 3: math.pi / (3.0 * math.sqrt(2.0))}
@@ -419,18 +419,8 @@ class System:
         """
         if self._chi_user is not None:
             return self._chi_user
-        phi, x, d = self._phi, self._fractions, self._diameters
-        product = d[:, None] * d[None, :] / self.sigma
-
-        def moment(order: int) -> float:
-            return float(np.sum(x * d**order))
-
-        if self._dim == 2:
-            chi = 1.0 / (1.0 - phi) + 9.0 / 16.0 * phi / (1.0 - phi) ** 2 * product * moment(1) / moment(2)
-        else:
-            xi = product * moment(2) / moment(3)
-            chi = 1.0 / (1.0 - phi) + 1.5 * phi / (1.0 - phi) ** 2 * xi + 0.5 * phi**2 / (1.0 - phi) ** 3 * xi**2
-        return _readonly(chi)
+        chi = contact_values(self._dim, np.array([self._phi]), self._fractions[None, :], self._diameters[None, :])
+        return _readonly(chi[0])
 
     def core_arguments(self) -> dict:
         """The flat arguments the compiled engines take (row-major s×s matrices)."""
@@ -444,6 +434,24 @@ class System:
             delta=[float(a) for a in self._delta.ravel()],
             chi=[float(c) for c in self.chi.ravel()],
         )
+
+
+def contact_values(dim: int, phi: np.ndarray, fractions: np.ndarray, diameters: np.ndarray) -> np.ndarray:
+    """The built-in contact values χ_ij for N mixtures at once (see :attr:`System.chi`).
+
+    ``phi`` (N,), ``fractions`` and ``diameters`` (N, s); returns (N, s, s).
+    """
+    phi = np.asarray(phi, dtype=float)[:, None, None]
+    x, d = np.asarray(fractions, dtype=float), np.asarray(diameters, dtype=float)
+    product = d[:, :, None] * d[:, None, :] / (0.5 * (d[:, :, None] + d[:, None, :]))
+
+    def moment(order: int) -> np.ndarray:
+        return np.sum(x * d**order, axis=1)[:, None, None]
+
+    if dim == 2:
+        return 1.0 / (1.0 - phi) + 9.0 / 16.0 * phi / (1.0 - phi) ** 2 * product * moment(1) / moment(2)
+    xi = product * moment(2) / moment(3)
+    return 1.0 / (1.0 - phi) + 1.5 * phi / (1.0 - phi) ** 2 * xi + 0.5 * phi**2 / (1.0 - phi) ** 3 * xi**2
 
 
 def _refuse_unknown(where: str, mapping: Mapping[str, Any], allowed: set) -> None:

@@ -26,7 +26,7 @@ from typing import List, Optional, Sequence
 import numpy as np
 from scipy import integrate, optimize
 
-from .system import System
+from .system import System, contact_values
 
 __all__ = [
     "NoSteadyStateError",
@@ -35,6 +35,7 @@ __all__ = [
     "cooling_rates_at",
     "steady_state",
     "steady_states",
+    "why_no_steady_state",
     "transient",
     "Transient",
     "APPROXIMATIONS",
@@ -79,11 +80,14 @@ class _Batch:
         diameters = np.array([s.diameters for s in systems])
         sigma = 0.5 * (diameters[:, :, None] + diameters[:, None, :])
         mean_diameter = diameters.mean(axis=1)[:, None, None]
-        chi = np.array([s.chi for s in systems])
+        chi = contact_values(dim, np.array([s.phi for s in systems]), fractions, diameters)
+        for k, system in enumerate(systems):
+            if system.chi_model == "user":
+                chi[k] = system.chi
         weight = fractions[:, None, :] * chi * (sigma / mean_diameter) ** (dim - 1)
         mu_ji = masses[:, None, :] / (masses[:, :, None] + masses[:, None, :])
-        scale = np.array([s.delta_scale for s in systems])
         delta = np.array([s.delta for s in systems])
+        scale = np.sqrt(np.sum(np.triu(delta) ** 2, axis=(1, 2)))
         delta_unit = np.where(scale[:, None, None] > 0, delta / np.where(scale > 0, scale, 1.0)[:, None, None], 0.0)
         return cls(dim, masses, fractions, masses.mean(axis=1), weight, mu_ji, np.array([s.alpha for s in systems]), delta_unit)
 
@@ -217,22 +221,34 @@ class SteadyState:
         return data
 
 
-def _check_has_steady_state(system: System) -> None:
+def why_no_steady_state(system: System) -> Optional[str]:
+    """The reason a mixture can have no homogeneous steady state, or None if it can."""
     if system.delta_scale == 0.0:
-        raise NoSteadyStateError(
-            "collisions.delta: every Δ_ij is 0, so no energy is injected and the gas cools forever "
-            "(homogeneous cooling state); a steady state needs some Δ_ij > 0"
-        )
+        return ("collisions.delta: every Δ_ij is 0, so no energy is injected and the gas cools forever "
+                "(homogeneous cooling state); a steady state needs some Δ_ij > 0")
     if np.all(system.alpha == 1.0):
-        raise NoSteadyStateError(
-            "collisions.alpha: every α_ij is 1 with some Δ_ij > 0, so energy is injected and never "
-            "dissipated and the gas heats forever; a steady state needs some α_ij < 1"
-        )
+        return ("collisions.alpha: every α_ij is 1 with some Δ_ij > 0, so energy is injected and never "
+                "dissipated and the gas heats forever; a steady state needs some α_ij < 1")
+    return None
+
+
+def _check_has_steady_state(system: System) -> None:
+    reason = why_no_steady_state(system)
+    if reason is not None:
+        raise NoSteadyStateError(reason)
+
+
+def _differences(rates: np.ndarray) -> np.ndarray:
+    """``ζ*_k − ζ*_s`` for k < s."""
+    return rates[:, :-1] - rates[:, -1:]
 
 
 def _newton(batch: _Batch, logs: np.ndarray, iterations: int = 60):
-    """Damped Newton on y = log γ (first s−1 species), all mixtures of the batch at once.
+    """Damped Newton on y = log(γ_k/γ_s), k < s, all mixtures of the batch at once.
 
+    T* is eliminated exactly (the total cooling rate vanishes), so the equations left are
+    ``ζ*_k − ζ*_s = 0``: the rates that drive ``d ln(γ_k/γ_s)/dt``, which rise with ``y_k`` —
+    unlike ``ζ*_k`` alone, which need not change sign along a Newton path.
     Returns (logs, residual) with residual = max_i |ζ*_i| per mixture.
     """
     n, free = logs.shape
@@ -253,13 +269,13 @@ def _newton(batch: _Batch, logs: np.ndarray, iterations: int = 60):
         for k in range(free):
             shifted = logs.copy()
             shifted[:, k] += step_size
-            jacobian[:, :, k] = (residuals(shifted)[0][:, :free] - rates[:, :free]) / step_size
+            jacobian[:, :, k] = (_differences(residuals(shifted)[0]) - _differences(rates)) / step_size
         try:
-            step = np.linalg.solve(jacobian, -rates[:, :free, None])[:, :, 0]
+            step = np.linalg.solve(jacobian, -_differences(rates)[:, :, None])[:, :, 0]
         except np.linalg.LinAlgError:
             step = np.zeros_like(logs)
             for row in range(n):
-                step[row] = np.linalg.lstsq(jacobian[row], -rates[row, :free], rcond=None)[0]
+                step[row] = np.linalg.lstsq(jacobian[row], -_differences(rates)[row], rcond=None)[0]
         step = np.where(np.isfinite(step), step, 0.0)
         step = np.clip(step, -2.0, 2.0)
         step[~active] = 0.0
@@ -307,10 +323,10 @@ def _solve_one_robust(system: System, batch: _Batch):
 
     def residual(y):
         gamma = _gamma_from_logs(batch.fractions, np.atleast_2d(y))
-        return batch.rates(gamma, batch.temperature_parameter(gamma))[0, :free]
+        return _differences(batch.rates(gamma, batch.temperature_parameter(gamma)))[0]
 
     if free == 1:
-        # ζ*_1 rises monotonically with the temperature of species 1: bracket and bisect.
+        # ζ*_1 − ζ*_2 rises with the temperature of species 1: bracket and bisect.
         low, high = -1.0, 1.0
         while residual([low])[0] > 0 and low > -80:
             low *= 2
