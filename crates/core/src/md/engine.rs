@@ -147,9 +147,10 @@ impl MdConfig {
     }
 }
 
-/// The data read for every neighbour in a scan, kept in one 48/64-byte record.
+/// The data read for every neighbour in a scan, kept in one cache line (48/64 bytes, aligned
+/// to 64 so that no record straddles two lines).
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C)]
+#[repr(C, align(64))]
 pub(crate) struct Particle<const D: usize> {
     /// Position at the particle's own time `time`, inside its cell up to rounding.
     pub pos: [f64; D],
@@ -218,31 +219,47 @@ impl<const D: usize> Grid<D> {
     #[inline]
     pub fn neighbours(&self, coord: &[u32; D], box_len: f64, layer: Option<(usize, i32)>, out: &mut Vec<(u32, [f64; D])>) {
         out.clear();
-        let total = 3usize.pow(D as u32);
-        'offsets: for code in 0..total {
-            let mut rest = code;
-            let mut cell = [0u32; D];
+        // Per axis: the (up to) three cell coordinates, pre-multiplied by the axis stride, and
+        // their image shifts.
+        let mut offsets = [[(0usize, 0.0f64); 3]; D];
+        let mut counts = [3usize; D];
+        let mut stride = 1usize;
+        for k in 0..D {
+            let c = coord[k] as usize;
+            let below = if c == 0 { ((self.n - 1) * stride, -box_len) } else { ((c - 1) * stride, 0.0) };
+            let here = (c * stride, 0.0);
+            let above = if c + 1 == self.n { (0, box_len) } else { ((c + 1) * stride, 0.0) };
+            match layer {
+                Some((axis, dir)) if axis == k => {
+                    offsets[k][0] = if dir > 0 { above } else { below };
+                    counts[k] = 1;
+                }
+                _ => offsets[k] = [below, here, above],
+            }
+            stride *= self.n;
+        }
+        let mut digits = [0usize; D];
+        loop {
+            let mut index = 0usize;
             let mut shift = [0.0; D];
             for k in 0..D {
-                let offset = (rest % 3) as i32 - 1;
-                rest /= 3;
-                if let Some((axis, dir)) = layer {
-                    if axis == k && offset != dir {
-                        continue 'offsets;
-                    }
+                let (part, s) = offsets[k][digits[k]];
+                index += part;
+                shift[k] = s;
+            }
+            out.push((index as u32, shift));
+            let mut k = 0;
+            loop {
+                digits[k] += 1;
+                if digits[k] < counts[k] {
+                    break;
                 }
-                let c = coord[k] as i32 + offset;
-                if c < 0 {
-                    cell[k] = (self.n - 1) as u32;
-                    shift[k] = -box_len;
-                } else if c as usize >= self.n {
-                    cell[k] = 0;
-                    shift[k] = box_len;
-                } else {
-                    cell[k] = c as u32;
+                digits[k] = 0;
+                k += 1;
+                if k == D {
+                    return;
                 }
             }
-            out.push((self.index(&cell) as u32, shift));
         }
     }
 }
@@ -603,7 +620,12 @@ impl<const D: usize> MdEngine<D> {
         let mut r2 = 0.0;
         for k in 0..D {
             let mut x = pa.pos[k] - pb.pos[k];
-            x -= self.box_len * (x / self.box_len).round();
+            // Minimum image (|x| < 3L/2 always: both particles are in the box up to rounding).
+            if x > 0.5 * self.box_len {
+                x -= self.box_len;
+            } else if x < -0.5 * self.box_len {
+                x += self.box_len;
+            }
             r[k] = x;
             r2 += x * x;
         }

@@ -1,0 +1,90 @@
+"""Event-driven MD throughput: collisions per CPU-second of the Rust engine.
+
+For N = 10³ … 10⁶, φ = 0.002, 0.1, 0.3, 0.45 (and 0.6 in 2D), d = 2 and 3, elastic and
+Δ-model (α = 0.9, Δ = 1, started at the Enskog steady temperature), monodisperse. Each run is
+warmed up for 2 collisions per particle, then timed (CPU time of this process) over
+max(2N, 3·10⁵) collisions with sampling switched off (engine only). Dense states start from a
+lattice melted for 2 collisions per particle (enough for timing, not for physics).
+
+Anchors (the issue): elastic monodisperse spheres, N = 10⁴, on a 2-core machine of this kind,
+the fastest public EDMD reaches 0.48–0.54 M/s at φ = 0.1, 0.42–0.48 M/s at φ = 0.3 and
+0.68–0.8 M/s at φ = 0.45; target ≥ 1 M/s for disks at φ = 0.3, N = 10⁴.
+
+Usage: python bench/bench_md.py [--quick] [--dims 2 3] [--sizes 1000 10000 ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+from deltamix import System
+from deltamix._core import MdSimulation
+from deltamix.md import _default_temperature
+
+ANCHORS_3D = {0.1: (0.48, 0.54), 0.3: (0.42, 0.48), 0.45: (0.68, 0.80)}
+
+
+def measure(dim: int, phi: float, n: int, model: str) -> dict:
+    alpha, delta = (1.0, 0.0) if model == "elastic" else (0.9, 1.0)
+    system = System([1.0], [1.0], [1.0], dim=dim, phi=phi, alpha=alpha, delta=delta)
+    args = system.core_arguments()
+    start = time.process_time()
+    engine = MdSimulation(
+        args["dim"], args["masses"], args["diameters"], args["fractions"], args["phi"], args["alpha"], args["delta"],
+        args["chi"], n, seed=1, temperature=_default_temperature(system), sample_interval=1e300,
+        melt_collisions_per_particle=2.0, gr_every=0,
+    )
+    setup = time.process_time() - start
+    engine.run(collisions=2 * n)
+    count = max(2 * n, 300_000)
+    events = engine.events
+    start = time.process_time()
+    engine.run(collisions=count)
+    seconds = time.process_time() - start
+    return {
+        "rate": count / seconds, "events_per_collision": (engine.events - events) / count, "setup": setup,
+        "placement": "lattice" if phi > (0.45 if dim == 2 else 0.30) else "random",
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="N = 10^3 and 10^4 only")
+    parser.add_argument("--dims", type=int, nargs="+", default=[2, 3])
+    parser.add_argument("--sizes", type=int, nargs="+")
+    parser.add_argument("--models", nargs="+", default=["elastic", "delta"], choices=["elastic", "delta"])
+    options = parser.parse_args()
+    sizes = options.sizes or ([1000, 10_000] if options.quick else [1000, 10_000, 100_000, 1_000_000])
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"deltamix MD benchmark on {platform.node()} ({os.cpu_count()} CPUs, load average {load:.2f} at start)")
+    print("collisions per CPU-second (M/s), engine only; events per collision in brackets\n")
+    header = f"{'d':>2} {'phi':>6} {'model':>8} " + " ".join(f"{'N=' + format(n, '.0e'):>16}" for n in sizes)
+    print(header)
+    print("-" * len(header))
+    rows = {}
+    for dim in options.dims:
+        for phi in ([0.002, 0.1, 0.3, 0.45] + ([0.6] if dim == 2 else [])):
+            for model in options.models:
+                cells = []
+                for n in sizes:
+                    result = measure(dim, phi, n, model)
+                    rows[(dim, phi, model, n)] = result
+                    cells.append(f"{result['rate'] / 1e6:8.3f} [{result['events_per_collision']:4.2f}]")
+                print(f"{dim:>2} {phi:>6g} {model:>8} " + " ".join(f"{c:>16}" for c in cells), flush=True)
+    if 3 in options.dims and 10_000 in sizes and "elastic" in options.models:
+        print("\nAnchors, elastic spheres, N = 10^4 (fastest public EDMD on a comparable machine):")
+        for phi, (low, high) in ANCHORS_3D.items():
+            rate = rows[(3, phi, "elastic", 10_000)]["rate"] / 1e6
+            print(f"  phi = {phi:<5} deltamix {rate:.3f} M/s   anchor {low:.2f}-{high:.2f} M/s   ratio {rate / high:.2f}-{rate / low:.2f}")
+    if 2 in options.dims and 10_000 in sizes and "elastic" in options.models:
+        rate = rows[(2, 0.3, "elastic", 10_000)]["rate"] / 1e6
+        print(f"  disks phi = 0.3, N = 10^4: {rate:.3f} M/s (target >= 1 M/s)")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"\nload average at end {load:.2f} (other processes share the CPU: figures are lower bounds)")
+
+
+if __name__ == "__main__":
+    main()
