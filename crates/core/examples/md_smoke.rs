@@ -2,6 +2,13 @@ use deltamix_core::md::{Md, MdConfig};
 use deltamix_core::mixture::Mixture;
 use std::time::Instant;
 
+/// User CPU seconds of this process (from /proc/self/stat, 10 ms resolution).
+fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap();
+    let fields: Vec<&str> = stat.rsplit(')').next().unwrap().split_whitespace().collect();
+    fields[11].parse::<f64>().unwrap() / 100.0
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let dim: usize = args.get(1).map(|a| a.parse().unwrap()).unwrap_or(2);
@@ -20,10 +27,12 @@ fn main() {
     let init = start.elapsed().as_secs_f64();
     let e0 = md.kinetic_energy();
     md.run((n as f64) as u64, f64::INFINITY, u64::MAX);
+    let cpu = cpu_seconds();
     let start = Instant::now();
     let target = (cpp * n as f64) as u64;
     let out = md.run(target, f64::INFINITY, u64::MAX);
-    let dt = start.elapsed().as_secs_f64();
+    let _wall = start.elapsed().as_secs_f64();
+    let dt = cpu_seconds() - cpu;
     let (ratio, _, _) = md.min_distance_ratio();
     println!(
         "d={dim} phi={phi} N={n}: init {init:.2}s, {:.3} M coll/s, events/coll {:.2}, dE/E {:.2e}, min r/sigma {:.12}, invariants {:?}",

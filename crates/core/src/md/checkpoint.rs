@@ -175,6 +175,7 @@ impl<const D: usize> MdEngine<D> {
             w.u32(entry.owner);
         }
         w.u32s(&self.calendar.slot);
+        w.u32s(&self.ids);
         // Clocks and counters.
         w.f64(self.now);
         w.f64(self.origin);
@@ -306,6 +307,7 @@ impl<const D: usize> MdEngine<D> {
             heap.push(Entry { time: r.f64()?, owner: r.u32()? });
         }
         let slot = r.u32s()?;
+        let ids = r.u32s()?;
         let now = r.f64()?;
         let origin = r.f64()?;
         let events = r.u64()?;
@@ -348,6 +350,8 @@ impl<const D: usize> MdEngine<D> {
             && head.len() == cells
             && prev.len() == n
             && slot.len() == n
+            && ids.len() == n
+            && ids.iter().all(|&id| (id as usize) < n)
             && pair_collisions.len() == s * s
             && all.len() == types * bins
             && approaching.len() == types * bins
@@ -393,6 +397,7 @@ impl<const D: usize> MdEngine<D> {
                 histograms: PairHistograms { range, bins, types, samples, all, approaching, snapshots, stride },
             },
             scratch: super::engine::Scratch(Vec::with_capacity(27)),
+            ids,
         })
     }
 }

@@ -301,6 +301,9 @@ pub struct MdEngine<const D: usize> {
     pub(crate) measurements: Measurements,
     /// Scratch for neighbour-cell lists (not part of the state).
     pub(crate) scratch: Scratch<D>,
+    /// External (user-visible, fixed) id of each internal particle index; internal indices are
+    /// renumbered in cell order at every re-basing for memory locality.
+    pub(crate) ids: Vec<u32>,
 }
 
 /// A reusable buffer that never makes two engines unequal.
@@ -317,7 +320,7 @@ impl<const D: usize> PartialEq for Scratch<D> {
 /// and not a collision (the overlap it allows is ~1e-24 σ).
 const GRAZING: f64 = 1e-24;
 
-/// Events between time re-basings, in units of N (at least 2^16 events).
+/// Events between time re-basings (and renumberings), in units of N (at least 1024 events).
 const REBASE_EVERY_N: u64 = 8;
 
 impl<const D: usize> MdEngine<D> {
@@ -373,6 +376,7 @@ impl<const D: usize> MdEngine<D> {
             rng,
             measurements,
             scratch: Scratch(Vec::with_capacity(27)),
+            ids: (0..n as u32).collect(),
         };
         for p in 0..n {
             let coord = engine.grid.coord_of(&engine.particles[p].pos);
@@ -380,6 +384,7 @@ impl<const D: usize> MdEngine<D> {
             engine.insert_in_cell(p);
         }
         engine.predict_all();
+        engine.renumber_in_cell_order();
         engine.measurements.reset_energy(engine.kinetic_energy(), 0.0);
         engine
     }
@@ -704,6 +709,64 @@ impl<const D: usize> MdEngine<D> {
         self.measurements.shift_time(now);
         self.origin += now;
         self.now = 0.0;
+        self.renumber_in_cell_order();
+    }
+
+    /// Renumbers the particles internally in the order of their cells (and of the cell lists),
+    /// so that the particles a scan visits lie close together in memory. Every index-valued
+    /// field is mapped; `ids` keeps the user-visible numbering.
+    pub(crate) fn renumber_in_cell_order(&mut self) {
+        let n = self.particles.len();
+        let mut order = Vec::with_capacity(n);
+        for cell in 0..self.grid.head.len() {
+            let mut q = self.grid.head[cell];
+            while q != NONE {
+                order.push(q);
+                q = self.particles[q as usize].next;
+            }
+        }
+        debug_assert_eq!(order.len(), n);
+        let mut new_of = vec![0u32; n];
+        for (k, &old) in order.iter().enumerate() {
+            new_of[old as usize] = k as u32;
+        }
+        let map = |q: u32| if q == NONE { NONE } else { new_of[q as usize] };
+        let mut particles = Vec::with_capacity(n);
+        let mut prev = Vec::with_capacity(n);
+        let mut coord = Vec::with_capacity(n);
+        let mut counters = Vec::with_capacity(n);
+        let mut predictions = Vec::with_capacity(n);
+        let mut ids = Vec::with_capacity(n);
+        let mut slot = Vec::with_capacity(n);
+        for &old in &order {
+            let o = old as usize;
+            let mut particle = self.particles[o];
+            particle.next = map(particle.next);
+            particles.push(particle);
+            prev.push(map(self.grid.prev[o]));
+            coord.push(self.grid.coord[o]);
+            counters.push(self.counters[o]);
+            let mut prediction = self.predictions[o];
+            prediction.partner = map(prediction.partner);
+            predictions.push(prediction);
+            ids.push(self.ids[o]);
+            slot.push(self.calendar.slot[o]);
+        }
+        for head in &mut self.grid.head {
+            *head = map(*head);
+        }
+        for entry in &mut self.calendar.heap {
+            entry.owner = new_of[entry.owner as usize];
+        }
+        self.particles = particles;
+        self.grid.prev = prev;
+        self.grid.coord = coord;
+        self.counters = counters;
+        self.predictions = predictions;
+        self.ids = ids;
+        self.calendar.slot = slot;
+        // Equal keys are ordered by owner: re-establish the heap order under the new numbering.
+        self.calendar.rebuild();
     }
 
     /// Runs until `max_collisions` more collisions have happened, or the absolute time reaches
@@ -713,7 +776,7 @@ impl<const D: usize> MdEngine<D> {
     pub fn run(&mut self, max_collisions: u64, until: f64, max_events: u64) -> RunOutcome {
         let target = self.collisions.saturating_add(max_collisions);
         let (start_collisions, start_events) = (self.collisions, self.events);
-        let rebase_every = (REBASE_EVERY_N * self.particles.len() as u64).max(1 << 16);
+        let rebase_every = (REBASE_EVERY_N * self.particles.len() as u64).max(1024);
         let mut frozen = false;
         loop {
             if self.collisions >= target || self.events - start_events >= max_events {
@@ -795,10 +858,10 @@ impl<const D: usize> MdEngine<D> {
         &self.pair_collisions
     }
 
-    /// Positions at the current time, wrapped into `[0, L)^d`, flat `N·d`.
+    /// Positions at the current time, wrapped into `[0, L)^d`, flat `N·d`, by particle id.
     pub fn positions(&self) -> Vec<f64> {
-        let mut out = Vec::with_capacity(self.particles.len() * D);
-        for particle in &self.particles {
+        let mut out = vec![0.0; self.particles.len() * D];
+        for (particle, &id) in self.particles.iter().zip(&self.ids) {
             let dt = self.now - particle.time;
             for k in 0..D {
                 let mut x = particle.pos[k] + particle.vel[k] * dt;
@@ -806,19 +869,28 @@ impl<const D: usize> MdEngine<D> {
                 if x >= self.box_len {
                     x -= self.box_len;
                 }
-                out.push(x);
+                out[id as usize * D + k] = x;
             }
         }
         out
     }
 
-    /// Velocities, flat `N·d`.
+    /// Velocities, flat `N·d`, by particle id.
     pub fn velocities(&self) -> Vec<f64> {
-        self.particles.iter().flat_map(|p| p.vel).collect()
+        let mut out = vec![0.0; self.particles.len() * D];
+        for (particle, &id) in self.particles.iter().zip(&self.ids) {
+            out[id as usize * D..(id as usize + 1) * D].copy_from_slice(&particle.vel);
+        }
+        out
     }
 
+    /// Species of each particle, by id.
     pub fn species_of(&self) -> Vec<u32> {
-        self.particles.iter().map(|p| p.species).collect()
+        let mut out = vec![0; self.particles.len()];
+        for (particle, &id) in self.particles.iter().zip(&self.ids) {
+            out[id as usize] = particle.species;
+        }
+        out
     }
 
     /// `Σ ½ m v²`.
@@ -843,7 +915,14 @@ impl<const D: usize> MdEngine<D> {
 
     /// `min over pairs of |r_ij|/σ_ij` at the current time (pairs within one cell), with the pair.
     pub fn min_distance_ratio(&self) -> (f64, usize, usize) {
-        let positions = self.positions();
+        let positions: Vec<f64> = self
+            .particles
+            .iter()
+            .flat_map(|p| {
+                let dt = self.now - p.time;
+                (0..D).map(move |k| p.pos[k] + p.vel[k] * dt)
+            })
+            .collect();
         let s = self.mixture.species();
         let mut best = (f64::INFINITY, 0, 0);
         let mut cells = Vec::new();
@@ -863,7 +942,7 @@ impl<const D: usize> MdEngine<D> {
                         let sigma2 = self.sigma2[self.particles[p].species as usize * s + self.particles[qi].species as usize];
                         let ratio = (r2 / sigma2).sqrt();
                         if ratio < best.0 {
-                            best = (ratio, p, qi);
+                            best = (ratio, self.ids[p] as usize, self.ids[qi] as usize);
                         }
                     }
                     q = self.particles[qi].next;
