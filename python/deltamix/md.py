@@ -232,7 +232,8 @@ class Simulation:
         Random sequential addition (auto: up to φ = 0.45 in 2D, 0.30 in 3D) or a lattice start
         melted with ``melt_collisions_per_particle`` elastic collisions per particle.
     cells_per_particle : float
-        Upper bound on cells per particle of the cell grid (cells are at least σ_max wide).
+        Upper bound on cells per particle of the cell grid (cells are at least σ_max wide);
+        0 chooses 1 in 2D and 4 in 3D (the fastest over φ = 0.002 … 0.1).
     """
 
     def __init__(
@@ -249,7 +250,7 @@ class Simulation:
         gr_bins: int = 300,
         placement: str = "auto",
         melt_collisions_per_particle: float = 50.0,
-        cells_per_particle: float = 1.0,
+        cells_per_particle: float = 0.0,
     ):
         if not isinstance(system, System):
             raise TypeError("system: must be a deltamix.System")

@@ -17,7 +17,7 @@ fn main() {
     let cpp: f64 = args.get(4).map(|a| a.parse().unwrap()).unwrap_or(10.0);
     let delta: f64 = args.get(5).map(|a| a.parse().unwrap()).unwrap_or(0.0);
     let alpha = if delta > 0.0 { 0.9 } else { 1.0 };
-    let cells: f64 = args.get(6).map(|a| a.parse().unwrap()).unwrap_or(1.0);
+    let cells: f64 = args.get(6).map(|a| a.parse().unwrap()).unwrap_or(0.0);
     let mixture = Mixture::new(dim, vec![1.0], vec![1.0], vec![1.0], phi, vec![alpha], vec![delta], vec![1.0]).unwrap();
     let mut config = MdConfig::new(n);
     config.sample_interval = 1e9;

@@ -49,7 +49,7 @@ impl MdSimulation {
     #[new]
     #[pyo3(signature = (dim, masses, diameters, fractions, phi, alpha, delta, chi, particles, seed=0, temperature=1.0,
                         sample_interval=1.0, placement="auto", melt_collisions_per_particle=50.0, gr_every=10,
-                        gr_range=3.0, gr_bins=300, cells_per_particle=1.0))]
+                        gr_range=3.0, gr_bins=300, cells_per_particle=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,

@@ -72,6 +72,11 @@ impl Placement {
     }
 }
 
+/// Cap on cells per particle when `cells_per_particle` is 0, for d = 2 and d = 3: more, smaller
+/// cells mean more crossings but fewer candidates per scan; these values were the fastest over
+/// φ = 0.002 … 0.1 (denser systems are limited by the σ_max cell side anyway).
+pub const AUTO_CELLS_PER_PARTICLE: [f64; 2] = [1.0, 4.0];
+
 /// Solid fraction up to which [`Placement::Auto`] uses random sequential addition: 0.45 for
 /// disks, 0.30 for spheres (below the RSA jamming limits 0.547 and 0.384).
 pub const RANDOM_PLACEMENT_LIMIT: [f64; 2] = [0.45, 0.30];
@@ -96,7 +101,8 @@ pub struct MdConfig {
     pub gr_range: f64,
     /// ... in `gr_bins` bins.
     pub gr_bins: usize,
-    /// At most `cells_per_particle · N` cells (bounds the grid when dilute).
+    /// At most `cells_per_particle · N` cells (bounds the grid when dilute); 0 chooses
+    /// [`AUTO_CELLS_PER_PARTICLE`] (measured optimum over φ = 0.002 … 0.1).
     pub cells_per_particle: f64,
 }
 
@@ -113,7 +119,7 @@ impl MdConfig {
             gr_every: 10,
             gr_range: 3.0,
             gr_bins: 300,
-            cells_per_particle: 1.0,
+            cells_per_particle: 0.0,
         }
     }
 
@@ -140,8 +146,8 @@ impl MdConfig {
         if self.gr_bins == 0 || self.gr_bins > 1_000_000 {
             return err(format!("gr_bins: must be in [1, 1000000], got {}", self.gr_bins));
         }
-        if !(self.cells_per_particle.is_finite() && self.cells_per_particle > 0.0) {
-            return err(format!("cells_per_particle: must be finite and > 0, got {}", self.cells_per_particle));
+        if !(self.cells_per_particle.is_finite() && self.cells_per_particle >= 0.0) {
+            return err(format!("cells_per_particle: must be finite and >= 0 (0: automatic), got {}", self.cells_per_particle));
         }
         Ok(())
     }
@@ -393,6 +399,7 @@ impl<const D: usize> MdEngine<D> {
     /// least 3 per side, at most `cells_per_particle · N` in all.
     pub(crate) fn grid_size(box_len: f64, sigma_max: f64, particles: usize, cells_per_particle: f64) -> Result<usize, MdError> {
         let by_size = (box_len / (sigma_max * (1.0 + 1e-9))).floor() as usize;
+        let cells_per_particle = if cells_per_particle == 0.0 { AUTO_CELLS_PER_PARTICLE[D - 2] } else { cells_per_particle };
         let by_count = ((cells_per_particle * particles as f64).powf(1.0 / D as f64)).floor() as usize;
         let n = by_size.min(by_count.max(3));
         if n < 3 {
