@@ -64,6 +64,19 @@ def test_state_arrays_have_the_documented_shapes_and_ranges():
     sim.check_invariants()
 
 
+def test_timed_runs_and_seeds():
+    system = case_one(0.1)
+    a, b, c = (md.Simulation(system, 300, seed=s) for s in (7, 7, 8))
+    assert np.array_equal(a.positions, b.positions) and np.array_equal(a.velocities, b.velocities)
+    assert not np.array_equal(a.positions, c.positions)
+    a.run(time=1.5)
+    assert a.time == pytest.approx(1.5, abs=1e-12) and a.collisions > 0
+    b.run(time=0.5)
+    b.run(time=1.0)  # the same events: only the final clock may differ by rounding
+    assert b.collisions == a.collisions and np.array_equal(a.velocities, b.velocities)
+    assert len(a.series()) == int(1.5 / a.sample_interval + 1e-9)
+
+
 def test_momentum_is_conserved_to_round_off_in_an_inelastic_binary():
     system = System([1.0, 7.0], [1.0, 2.0], [0.5, 0.5], dim=2, phi=0.25, alpha=0.6, delta=[[0.5, 1.0], [1.0, 2.0]])
     sim = md.Simulation(system, 800, seed=4)

@@ -396,7 +396,6 @@ impl<const D: usize> MdEngine<D> {
                 series,
                 histograms: PairHistograms { range, bins, types, samples, all, approaching, snapshots, stride },
             },
-            scratch: super::engine::Scratch(Vec::with_capacity(27)),
             ids,
         })
     }

@@ -220,11 +220,11 @@ impl<const D: usize> Grid<D> {
         std::array::from_fn(|k| ((pos[k] / self.len).floor().max(0.0) as usize).min(self.n - 1) as u32)
     }
 
-    /// The `3^d` cells around `coord` (or only the layer at offset `layer = (axis, ±1)`), each with
-    /// the shift that brings a particle of that cell to the periodic image nearest `coord`.
-    #[inline]
-    pub fn neighbours(&self, coord: &[u32; D], box_len: f64, layer: Option<(usize, i32)>, out: &mut Vec<(u32, [f64; D])>) {
-        out.clear();
+    /// Calls `visit(cell, shift)` for the `3^d` cells around `coord` (or only the layer at offset
+    /// `layer = (axis, ±1)`), with the shift that brings a particle of that cell to the periodic
+    /// image nearest `coord`.
+    #[inline(always)]
+    pub fn for_each_neighbour(&self, coord: &[u32; D], box_len: f64, layer: Option<(usize, i32)>, mut visit: impl FnMut(usize, &[f64; D])) {
         // Per axis: the (up to) three cell coordinates, pre-multiplied by the axis stride, and
         // their image shifts.
         let mut offsets = [[(0usize, 0.0f64); 3]; D];
@@ -253,7 +253,7 @@ impl<const D: usize> Grid<D> {
                 index += part;
                 shift[k] = s;
             }
-            out.push((index as u32, shift));
+            visit(index, &shift);
             let mut k = 0;
             loop {
                 digits[k] += 1;
@@ -267,6 +267,12 @@ impl<const D: usize> Grid<D> {
                 }
             }
         }
+    }
+
+    /// The cells of [`Grid::for_each_neighbour`] collected.
+    pub fn neighbours(&self, coord: &[u32; D], box_len: f64, layer: Option<(usize, i32)>, out: &mut Vec<(u32, [f64; D])>) {
+        out.clear();
+        self.for_each_neighbour(coord, box_len, layer, |cell, shift| out.push((cell as u32, *shift)));
     }
 }
 
@@ -305,22 +311,12 @@ pub struct MdEngine<const D: usize> {
     pub(crate) pair_collisions: Vec<u64>,
     pub(crate) rng: Xoshiro256PlusPlus,
     pub(crate) measurements: Measurements,
-    /// Scratch for neighbour-cell lists (not part of the state).
-    pub(crate) scratch: Scratch<D>,
     /// External (user-visible, fixed) id of each internal particle index; internal indices are
     /// renumbered in cell order at every re-basing for memory locality.
     pub(crate) ids: Vec<u32>,
 }
 
-/// A reusable buffer that never makes two engines unequal.
-#[derive(Clone, Debug, Default)]
-pub(crate) struct Scratch<const D: usize>(pub Vec<(u32, [f64; D])>);
 
-impl<const D: usize> PartialEq for Scratch<D> {
-    fn eq(&self, _: &Self) -> bool {
-        true
-    }
-}
 
 /// Squared cosine between `r` and `v` at contact below which a contact is a rounding-level graze
 /// and not a collision (the overlap it allows is ~1e-24 σ).
@@ -381,7 +377,6 @@ impl<const D: usize> MdEngine<D> {
             pair_collisions: vec![0; s * s],
             rng,
             measurements,
-            scratch: Scratch(Vec::with_capacity(27)),
             ids: (0..n as u32).collect(),
         };
         for p in 0..n {
@@ -499,12 +494,12 @@ impl<const D: usize> MdEngine<D> {
     /// Scans the given cells for the earliest collision of `p` (up to date) before `best`
     /// (relative time). Returns the improved `(best, partner)`.
     #[inline]
-    fn scan(&self, p: usize, cells: &[(u32, [f64; D])], mut best: f64, mut partner: u32) -> (f64, u32) {
+    fn scan(&self, p: usize, layer: Option<(usize, i32)>, mut best: f64, mut partner: u32) -> (f64, u32) {
         let me = self.particles[p];
         let s = self.mixture.species();
         let row = me.species as usize * s;
-        for (cell, shift) in cells {
-            let mut q = self.grid.head[*cell as usize];
+        self.grid.for_each_neighbour(&self.grid.coord[p], self.box_len, layer, |cell, shift| {
+            let mut q = self.grid.head[cell];
             while q != NONE {
                 let other = &self.particles[q as usize];
                 let next = other.next;
@@ -556,7 +551,7 @@ impl<const D: usize> MdEngine<D> {
                 }
                 q = next;
             }
-        }
+        });
         (best, partner)
     }
 
@@ -572,10 +567,7 @@ impl<const D: usize> MdEngine<D> {
 
     /// Earliest collision of `p` (up to date) over its whole neighbourhood.
     fn predict_collision_full(&mut self, p: usize) {
-        let mut cells = std::mem::take(&mut self.scratch.0);
-        self.grid.neighbours(&self.grid.coord[p], self.box_len, None, &mut cells);
-        let (best, partner) = self.scan(p, &cells, f64::INFINITY, NONE);
-        self.scratch.0 = cells;
+        let (best, partner) = self.scan(p, None, f64::INFINITY, NONE);
         self.store_collision(p, best, partner);
     }
 
@@ -610,13 +602,10 @@ impl<const D: usize> MdEngine<D> {
         self.insert_in_cell(p);
         self.predict_crossing(p);
         if self.prediction_valid(p) {
-            let mut cells = std::mem::take(&mut self.scratch.0);
             let layer = (axis, if up { 1 } else { -1 });
-            self.grid.neighbours(&self.grid.coord[p], self.box_len, Some(layer), &mut cells);
             let stored = &self.predictions[p];
             let (best0, partner0) = (stored.collision_time - self.now, stored.partner);
-            let (best, partner) = self.scan(p, &cells, best0, partner0);
-            self.scratch.0 = cells;
+            let (best, partner) = self.scan(p, Some(layer), best0, partner0);
             if partner != partner0 {
                 self.store_collision(p, best, partner);
             }
