@@ -72,10 +72,17 @@ impl Placement {
     }
 }
 
-/// Cap on cells per particle when `cells_per_particle` is 0, for d = 2 and d = 3: more, smaller
-/// cells mean more crossings but fewer candidates per scan; these values were the fastest over
-/// φ = 0.002 … 0.1 (denser systems are limited by the σ_max cell side anyway).
-pub const AUTO_CELLS_PER_PARTICLE: [f64; 2] = [1.0, 4.0];
+/// Cap on cells per particle when `cells_per_particle` is 0. More, smaller cells mean more
+/// crossings but fewer candidates per scan; measured optimum (N = 10⁴, φ = 0.002 … 0.45):
+/// in 2D `max(0.5, 20φ)` (dilute disks prefer large cells), in 3D 8 (spheres prefer cells as
+/// small as σ_max allows at every density). Denser systems are limited by the σ_max side anyway.
+pub fn auto_cells_per_particle(dim: usize, phi: f64) -> f64 {
+    if dim == 2 {
+        (20.0 * phi).max(0.5)
+    } else {
+        8.0
+    }
+}
 
 /// Solid fraction up to which [`Placement::Auto`] uses random sequential addition: 0.45 for
 /// disks, 0.30 for spheres (below the RSA jamming limits 0.547 and 0.384).
@@ -102,7 +109,7 @@ pub struct MdConfig {
     /// ... in `gr_bins` bins.
     pub gr_bins: usize,
     /// At most `cells_per_particle · N` cells (bounds the grid when dilute); 0 chooses
-    /// [`AUTO_CELLS_PER_PARTICLE`] (measured optimum over φ = 0.002 … 0.1).
+    /// [`auto_cells_per_particle`].
     pub cells_per_particle: f64,
 }
 
@@ -392,9 +399,9 @@ impl<const D: usize> MdEngine<D> {
 
     /// Number of cells per side for a box of side `box_len`: cells at least `σ_max` wide, at
     /// least 3 per side, at most `cells_per_particle · N` in all.
-    pub(crate) fn grid_size(box_len: f64, sigma_max: f64, particles: usize, cells_per_particle: f64) -> Result<usize, MdError> {
+    pub(crate) fn grid_size(box_len: f64, sigma_max: f64, particles: usize, cells_per_particle: f64, phi: f64) -> Result<usize, MdError> {
         let by_size = (box_len / (sigma_max * (1.0 + 1e-9))).floor() as usize;
-        let cells_per_particle = if cells_per_particle == 0.0 { AUTO_CELLS_PER_PARTICLE[D - 2] } else { cells_per_particle };
+        let cells_per_particle = if cells_per_particle == 0.0 { auto_cells_per_particle(D, phi) } else { cells_per_particle };
         let by_count = ((cells_per_particle * particles as f64).powf(1.0 / D as f64)).floor() as usize;
         let n = by_size.min(by_count.max(3));
         if n < 3 {

@@ -16,7 +16,7 @@ pub(crate) fn build<const D: usize>(mixture: &Mixture, config: MdConfig) -> Resu
     let density = mixture.number_density();
     let box_len = (n as f64 / density).powf(1.0 / D as f64);
     let sigma_max = mixture.diameters.iter().cloned().fold(0.0, f64::max);
-    let grid_n = MdEngine::<D>::grid_size(box_len, sigma_max, n, config.cells_per_particle)?;
+    let grid_n = MdEngine::<D>::grid_size(box_len, sigma_max, n, config.cells_per_particle, mixture.phi)?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(config.seed);
 
     // Species of each particle: species-sorted, largest diameters placed first.

@@ -19,7 +19,7 @@ pub mod engine;
 mod init;
 pub mod measure;
 
-pub use engine::{MdConfig, MdEngine, MdError, Placement, RunOutcome, AUTO_CELLS_PER_PARTICLE, RANDOM_PLACEMENT_LIMIT};
+pub use engine::{auto_cells_per_particle, MdConfig, MdEngine, MdError, Placement, RunOutcome, RANDOM_PLACEMENT_LIMIT};
 pub use measure::{pair_type, HistogramSnapshot, Measurements, PairHistograms, Series};
 
 use crate::mixture::Mixture;
