@@ -233,7 +233,7 @@ class Simulation:
         melted with ``melt_collisions_per_particle`` elastic collisions per particle.
     cells_per_particle : float
         Upper bound on cells per particle of the cell grid (cells are at least σ_max wide);
-        0 chooses max(0.5, 20φ) in 2D and 8 in 3D (the fastest measured).
+        0 chooses max(0.5, 20φ) in 2D and clamp(100φ, 1, 8) in 3D (the fastest measured).
     """
 
     def __init__(

@@ -73,14 +73,14 @@ impl Placement {
 }
 
 /// Cap on cells per particle when `cells_per_particle` is 0. More, smaller cells mean more
-/// crossings but fewer candidates per scan; measured optimum (N = 10⁴, φ = 0.002 … 0.45):
-/// in 2D `max(0.5, 20φ)` (dilute disks prefer large cells), in 3D 8 (spheres prefer cells as
-/// small as σ_max allows at every density). Denser systems are limited by the σ_max side anyway.
+/// cell crossings (events, each a cache miss in large systems) but fewer candidates per scan;
+/// measured optimum over φ = 0.002 … 0.45 and N = 10⁴ … 10⁶: `max(0.5, 20φ)` in 2D and
+/// `clamp(100φ, 1, 8)` in 3D. Dense systems are limited by the σ_max cell side anyway.
 pub fn auto_cells_per_particle(dim: usize, phi: f64) -> f64 {
     if dim == 2 {
         (20.0 * phi).max(0.5)
     } else {
-        8.0
+        (100.0 * phi).clamp(1.0, 8.0)
     }
 }
 
@@ -787,6 +787,11 @@ impl<const D: usize> MdEngine<D> {
             }
             let stop = until - self.origin;
             let (time, p) = self.calendar.top();
+            if time == f64::INFINITY && stop == f64::INFINITY {
+                // Nothing can ever happen (all particles at rest) and no time limit: stop.
+                frozen = true;
+                break;
+            }
             let sample_time = self.measurements.next_sample_time(self.origin);
             if sample_time <= time && sample_time <= stop {
                 self.now = sample_time;
