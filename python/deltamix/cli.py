@@ -112,7 +112,8 @@ def _theory_table(result: theory.SteadyState) -> str:
         lines.append(f"  (1−α)² T*     = {result.scaled_temperature:.10g}")
     if result.T_ratio is not None:
         lines.append(f"  T_1/T_2       = {result.T_ratio:.10g}")
-    lines.append(f"  residual      = {result.residual:.3g}    (max |ζ*_i|; converged: {result.converged})")
+    measured = "max |ζ*_i|, |ξ*_i|" if result.kurtosis is not None else "max |ζ*_i|"
+    lines.append(f"  residual      = {result.residual:.3g}    ({measured}; converged: {result.converged})")
     header = ["species", "mass", "diameter", "x_i", "gamma_i", "T_i/(m̄Δ²/2)"]
     if result.kurtosis is not None:
         header.append("kurtosis_i")
@@ -139,10 +140,19 @@ def _sweep_rows(system: System, name: str, values: np.ndarray, approximation: st
         raise UsageError(f"--vary: {error}") from None
     reasons = [theory.why_no_steady_state(s) for s in systems]
     solvable = [s for s, reason in zip(systems, reasons) if reason is None]
-    if approximation == "maxwellian":
-        solved = iter(theory.steady_states(solvable))
-    else:
-        solved = iter([theory.steady_state(s, approximation=approximation) for s in solvable])
+    try:
+        solved = iter(theory.steady_states(solvable, approximation=approximation))
+    except theory.NoSteadyStateError:
+        # Some value has no steady state in this approximation (the Sonine branch can be lost
+        # for strongly non-Gaussian mixtures): solve one at a time and note which.
+        states = []
+        for index, candidate in enumerate(systems):
+            if reasons[index] is None:
+                try:
+                    states.append(theory.steady_state(candidate, approximation=approximation))
+                except theory.NoSteadyStateError as error:
+                    reasons[index] = str(error).split("; use ")[0]
+        solved = iter(states)
     rows = []
     for value, reason in zip(values, reasons):
         row = {name: float(value), "T_star": None, "scaled_T": None, "T_ratio": None}

@@ -169,10 +169,7 @@ def theory_rows(figure: Figure, approximation: str = "maxwellian") -> List[dict]
     for panel_index, panel in enumerate(figure.panels):
         for curve in panel.curves:
             systems = [curve.build(float(x), figure.theory_phi) for x in panel.theory_x]
-            if approximation == "maxwellian":
-                states = theory.steady_states(systems)
-            else:
-                states = [theory.steady_state(s, approximation=approximation) for s in systems]
+            states = theory.steady_states(systems, approximation=approximation)
             for x, state in zip(panel.theory_x, states):
                 row = _base_row(figure, panel_index, curve, panel.x_name, x, figure.theory_phi)
                 row.update(method="theory", approximation=approximation, T_star=state.T_star,

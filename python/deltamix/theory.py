@@ -41,7 +41,9 @@ __all__ = [
     "APPROXIMATIONS",
 ]
 
-APPROXIMATIONS = ("maxwellian",)
+#: ``"maxwellian"``: eq. 3.3, the paper's theory. ``"sonine"``: the first Sonine approximation,
+#: which also predicts the kurtoses (:mod:`deltamix.sonine`, docs/sonine.md).
+APPROXIMATIONS = ("maxwellian", "sonine")
 
 #: Largest |ζ*_i| accepted as a steady state.
 RESIDUAL_TOLERANCE = 1e-10
@@ -355,19 +357,24 @@ def steady_state(system: System, approximation: str = "maxwellian") -> SteadySta
     """The homogeneous steady state: ``ζ*_i = 0`` for every species.
 
     ``approximation``: one of :data:`APPROXIMATIONS`; ``"maxwellian"`` is eq. 3.3, the paper's
-    theory. Raises :class:`NoSteadyStateError` when every
-    Δ_ij is 0 (cooling forever), when every α_ij is 1 (heating forever), or if no solution with
-    max |ζ*_i| < 1e-10 is found.
+    theory; ``"sonine"`` adds the fourth-moment equations ``ξ*_i = 0`` and returns the predicted
+    kurtoses in ``kurtosis`` (:func:`deltamix.sonine.steady_state`). Raises
+    :class:`NoSteadyStateError` when every Δ_ij is 0 (cooling forever), when every α_ij is 1
+    (heating forever), or if no solution with max |ζ*_i| < 1e-10 is found.
     """
+    return steady_states([system], approximation=approximation)[0]
+
+
+def steady_states(systems: Sequence[System], approximation: str = "maxwellian") -> List[SteadyState]:
+    """Steady states of many mixtures, solved together: mixtures with the same ``s`` and ``d``
+    share one vectorised Newton iteration. Same ``approximation`` and errors as
+    :func:`steady_state`; the order of the input is kept."""
     if approximation not in APPROXIMATIONS:
         raise ValueError(f"approximation: must be one of {', '.join(APPROXIMATIONS)}, got {approximation!r}")
-    return steady_states([system])[0]
+    if approximation == "sonine":
+        from . import sonine  # sonine builds on this module
 
-
-def steady_states(systems: Sequence[System]) -> List[SteadyState]:
-    """Steady states of many mixtures (Maxwellian approximation), solved together: mixtures with
-    the same ``s`` and ``d`` share one vectorised Newton iteration. Same errors as
-    :func:`steady_state`; the order of the input is kept."""
+        return sonine.steady_states(systems)
     systems = list(systems)
     for system in systems:
         _check_has_steady_state(system)

@@ -1,0 +1,43 @@
+"""Benchmark: first-Sonine steady states solved per second (one core), on the figure-style
+grids of bench_theory.py (binary Case I α × m_1/m_2, and a ternary 3D grid), against the
+Maxwellian solver on the same grids.
+
+    python bench/bench_sonine.py [--points N]
+"""
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from bench_theory import grid, ternary_grid  # noqa: E402
+
+from deltamix import sonine, theory  # noqa: E402
+
+
+def rate(function, systems):
+    start = time.perf_counter()
+    function(systems)
+    return len(systems) / (time.perf_counter() - start)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--points", type=int, default=2_000)
+    args = parser.parse_args()
+    binary, ternary = grid(args.points), ternary_grid(args.points)
+    sonine.steady_states(binary[:10])  # warm-up
+    print(f"{'grid':<28}{'systems':>9}{'Sonine /s':>12}{'Maxwellian /s':>16}{'ratio':>8}")
+    for name, systems in (("binary (batched)", binary), ("ternary 3D (batched)", ternary)):
+        fast, slow = rate(theory.steady_states, systems), rate(sonine.steady_states, systems)
+        print(f"{name:<28}{len(systems):>9}{slow:>12.0f}{fast:>16.0f}{fast / slow:>8.1f}")
+    one = binary[:200]
+    print(f"{'binary (one at a time)':<28}{len(one):>9}{rate(lambda s: [sonine.steady_state(x) for x in s], one):>12.0f}"
+          f"{rate(lambda s: [theory.steady_state(x) for x in s], one):>16.0f}")
+    print("target: >= 1000 Sonine steady states/s on one core (batched), enough for figure sweeps")
+
+
+if __name__ == "__main__":
+    main()
