@@ -18,7 +18,7 @@ from typing import List, Optional, Sequence
 
 import numpy as np
 
-from . import __version__, theory
+from . import __version__, sonine, theory
 from .system import System, SystemError
 
 EXIT_BAD_INPUT = 2
@@ -140,19 +140,18 @@ def _sweep_rows(system: System, name: str, values: np.ndarray, approximation: st
         raise UsageError(f"--vary: {error}") from None
     reasons = [theory.why_no_steady_state(s) for s in systems]
     solvable = [s for s, reason in zip(systems, reasons) if reason is None]
-    try:
-        solved = iter(theory.steady_states(solvable, approximation=approximation))
-    except theory.NoSteadyStateError:
-        # Some value has no steady state in this approximation (the Sonine branch can be lost
-        # for strongly non-Gaussian mixtures): solve one at a time and note which.
+    if approximation == "sonine":
+        # The Sonine branch can be lost for strongly non-Gaussian mixtures: note those values.
         states = []
-        for index, candidate in enumerate(systems):
-            if reasons[index] is None:
-                try:
-                    states.append(theory.steady_state(candidate, approximation=approximation))
-                except theory.NoSteadyStateError as error:
-                    reasons[index] = str(error).split("; use ")[0]
+        indices = [k for k, reason in enumerate(reasons) if reason is None]
+        for index, state in zip(indices, sonine.steady_states(solvable, strict=False)):
+            if isinstance(state, theory.NoSteadyStateError):
+                reasons[index] = str(state).split("; use ")[0]
+            else:
+                states.append(state)
         solved = iter(states)
+    else:
+        solved = iter(theory.steady_states(solvable, approximation=approximation))
     rows = []
     for value, reason in zip(values, reasons):
         row = {name: float(value), "T_star": None, "scaled_T": None, "T_ratio": None}

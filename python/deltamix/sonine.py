@@ -58,7 +58,9 @@ __all__ = [
     "sonine_polynomial",
     "pair_moments",
     "moment_rates",
+    "moment_rates_at",
     "moment_coefficients",
+    "moment_coefficients_at",
     "steady_state",
     "steady_states",
     "RESIDUAL_TOLERANCE",
@@ -185,14 +187,31 @@ def _vector(name: str, values, s: int, positive: bool = False) -> np.ndarray:
     return array
 
 
-def moment_coefficients(system: System, gamma: Sequence[float], T_star: float):
-    """``(z0, Z, x0, X)`` with ``ζ*_i = z0_i + Σ_k Z_ik a2_k`` and ``ξ*_i = x0_i + Σ_k X_ik a2_k``,
-    at temperature ratios ``gamma`` (s,) and reduced temperature ``T_star``. z0 is eq. 3.3."""
+def moment_coefficients_at(system: System, gamma: Sequence[float], delta_star):
+    """``(z0, Z, x0, X)`` with ``ζ*_i = z0_i + Σ_k Z_ik a2_k`` and ``ξ*_i = x0_i + Σ_k X_ik a2_k``
+    (z0, x0 shape (s,); Z, X shape (s, s)), at temperature ratios ``gamma`` and reduced injection
+    velocities ``delta_star`` = Δ_ij/v_th (s, s). Use this form when every Δ_ij is zero."""
     s = system.species
     gamma = _vector("gamma", gamma, s, positive=True)
+    delta_star = np.asarray(delta_star, dtype=float)
+    if delta_star.shape != (s, s) or not np.all(np.isfinite(delta_star)) or np.any(delta_star < 0):
+        raise ValueError(f"delta_star: must be an {s}×{s} array of finite numbers >= 0")
     pairs = _Pairs.of([system])
-    z0, Z, x0, X = pairs.coefficients(gamma[None, :], _delta_star_of(system, T_star)[None, :, :])
+    z0, Z, x0, X = pairs.coefficients(gamma[None, :], delta_star[None, :, :])
     return z0[0], Z[0], x0[0], X[0]
+
+
+def moment_coefficients(system: System, gamma: Sequence[float], T_star: float):
+    """:func:`moment_coefficients_at` at reduced temperature ``T_star`` (Δ*_ij = Δ_ij/(Δ sqrt(T*)));
+    z0 is eq. 3.3."""
+    return moment_coefficients_at(system, gamma, _delta_star_of(system, T_star))
+
+
+def moment_rates_at(system: System, gamma: Sequence[float], delta_star, a2: Sequence[float]):
+    """:func:`moment_rates` at given reduced injection velocities ``delta_star`` = Δ_ij/v_th (s, s)."""
+    z0, Z, x0, X = moment_coefficients_at(system, gamma, delta_star)
+    a2 = _vector("a2", a2, system.species)
+    return z0 + Z @ a2, x0 + X @ a2
 
 
 def moment_rates(system: System, gamma: Sequence[float], T_star: float, a2: Sequence[float]):
@@ -203,9 +222,7 @@ def moment_rates(system: System, gamma: Sequence[float], T_star: float, a2: Sequ
     Positive ζ*_i: species i loses energy; positive ξ*_i: its ⟨c⁴⟩ decays. With ``a2 = 0``,
     ζ*_i is eq. 3.3 (:func:`deltamix.theory.cooling_rates`).
     """
-    z0, Z, x0, X = moment_coefficients(system, gamma, T_star)
-    a2 = _vector("a2", a2, system.species)
-    return z0 + Z @ a2, x0 + X @ a2
+    return moment_rates_at(system, gamma, _delta_star_of(system, T_star), a2)
 
 
 # --- the steady state ------------------------------------------------------------------------
@@ -354,7 +371,7 @@ def _no_sonine_state(system: System, maxwellian_a2: np.ndarray, reached: float) 
     )
 
 
-def steady_states(systems: Sequence[System]) -> List["theory.SteadyState"]:
+def steady_states(systems: Sequence[System], *, strict: bool = True) -> List:
     """Sonine steady states of many mixtures, solved together (mixtures with the same s and d
     share one vectorised iteration); the input order is kept.
 
@@ -367,17 +384,22 @@ def steady_states(systems: Sequence[System]) -> List["theory.SteadyState"]:
     Raises :class:`deltamix.theory.NoSteadyStateError` when the mixture has no steady state at
     all (every Δ_ij = 0: cools forever; every α_ij = 1: heats forever), or when the Sonine branch
     is lost before coupling 1 (strongly non-Gaussian mixtures, where the Maxwellian state already
-    implies |a2| of order 1).
+    implies |a2| of order 1). With ``strict=False`` nothing is raised: such entries of the list
+    are the NoSteadyStateError instances instead.
+
+    Warns (:class:`SonineValidityWarning`) when a kurtosis falls outside :func:`kurtosis_range`.
     """
     systems = list(systems)
-    for system in systems:
-        reason = theory.why_no_steady_state(system)
-        if reason is not None:
-            raise theory.NoSteadyStateError(reason)
     results: List = [None] * len(systems)
     outside: List[System] = []
     groups: dict = {}
     for index, system in enumerate(systems):
+        reason = theory.why_no_steady_state(system)
+        if reason is not None:
+            if strict:
+                raise theory.NoSteadyStateError(reason)
+            results[index] = theory.NoSteadyStateError(reason)
+            continue
         groups.setdefault((system.species, system.dim), []).append(index)
     for indices in groups.values():
         members = [systems[i] for i in indices]
@@ -396,7 +418,11 @@ def steady_states(systems: Sequence[System]) -> List["theory.SteadyState"]:
                 residual = float(max(np.max(np.abs(zeta)), np.max(np.abs(xi))))
             if not residual < RESIDUAL_TOLERANCE:
                 maxwellian_a2 = _evaluate(_take(pairs, np.array([k])), start[k:k + 1], np.zeros(1))[1][0]
-                raise theory.NoSteadyStateError(_no_sonine_state(system, maxwellian_a2, float(reached[k])))
+                error = theory.NoSteadyStateError(_no_sonine_state(system, maxwellian_a2, float(reached[k])))
+                if strict:
+                    raise error
+                results[indices[k]] = error
+                continue
             results[indices[k]] = theory.SteadyState(
                 system, T_star, gamma[k].copy(), residual, True, approximation="sonine", kurtosis=a2[k].copy()
             )
