@@ -1,177 +1,189 @@
 """Symbolic derivation of the first-Sonine collision moments of the Δ-model (docs/sonine.md).
 
-Needs sympy (``pip install sympy``); the package itself does not. Run::
+Needs sympy (``pip install sympy``); the deltamix package does not. Run::
 
-    python docs/sonine_derivation.py            # derive, check, print the closed forms
-    python docs/sonine_derivation.py --python   # print them as numpy code (sonine.py's kernels)
+    python docs/sonine_derivation.py      # derive, check, print the polynomials (about 2 minutes)
 
-Notation (one species pair i–j, dimensionless units of the paper's Sec. III):
-  a = θ_i, b = θ_j              Gaussian widths, φ_M,i ∝ exp(−a c²)
-  mu = μ_ji = m_j/(m_i+m_j)      beta = 1 + α_ij      delta = 2Δ*_ij
-  F_h(c1, c2) = ∫dσ̂ Θ(σ̂·g)(σ̂·g)[h(c1') − h(c1)],  c1' = c1 − mu ω σ̂,  ω = beta(σ̂·g) + delta
-  Φ^M[h](a, b) = ⟨F_h⟩ over independent Maxwellians of widths a, b (probability densities)
-  Φ^(i)[h] = ⟨F_h S2(a c1²)⟩, Φ^(j)[h] = ⟨F_h S2(b c2²)⟩ .
-Every average carries the factor C_d = π^((d−1)/2)/Γ(d/2), kept as the symbol ``C``.
+Notation (one species pair i–j, the dimensionless units of the paper's Sec. III):
+  p = 1/θ_i, q = 1/θ_j, w = p + q        (φ_M,i ∝ exp(−c²/p))
+  b = μ_ji(1+α_ij), e = 2μ_ji Δ*_ij       (c1' = c1 − (b σ̂·g + e) σ̂, eq. 1.1)
+  F_h(c1, c2) = ∫dσ̂ Θ(σ̂·g)(σ̂·g)[h(c1') − h(c1)]
+  Φ^M[h] = ⟨F_h⟩ over φ_M,i(c1) φ_M,j(c2),  Φ^(i)[h] = ⟨F_h S2(c1²/p)⟩,  Φ^(j)[h] = ⟨F_h S2(c2²/q)⟩.
+Every average carries C_d = π^((d−1)/2)/Γ(d/2), kept as the symbol ``C``; d stays symbolic.
 
-Route: the σ̂ integrals reduce F_h to a polynomial in g = |g|, ĝ·c1, c1² and c2² (B_k, eq. a5);
-with x = c1 − c2, y = a c1 + b c2 (eq. a10) the Maxwellian weight factorises into independent
-Gaussians in x (variance (a+b)/(2ab) per component) and y (variance (a+b)/2 per component); the
-y-average is done in the frame of x (y_∥, |y_⊥|²), then the radial x-average. The Sonine terms
-are computed twice: directly (weights S2) and through the identity
-φ_M S2(θc²) = (θ²/2 ∂²_θ + θ ∂_θ) φ_M, which must agree.
+Steps (each asserted):
+ 1. σ̂ integrals (eq. a5 and its rank-1, rank-2 analogues) turn F_h into a polynomial in |g|,
+    ĝ·c1 and c1²; with x = c1 − c2, y = θ_i c1 + θ_j c2 (eq. a10) the weight factorises into
+    independent Gaussians; y is averaged in the frame of x, then |x| radially.
+ 2. The results equal the compact forms M2, M4 of deltamix/sonine.py:
+    Φ^M[c²] = C w^{3/2} M2(r, b, ε), Φ^M[c⁴] = C w^{5/2} M4(r, b, ε), r = p/w, ε = e/√w.
+ 3. The Sonine parts computed directly with the S2 weights equal (p²/2)∂²_p Φ^M and
+    (q²/2)∂²_q Φ^M (b and e fixed), from φ_M S2(c²/p) = (p²/2) ∂²_p φ_M.
+ 4. Those equal the compact S2i, S2j, S4i, S4j of deltamix/sonine.py.
+ 5. Limits: with a2 = 0 the cooling rate is eq. 3.3 (a3 + a14); one component, Δ = 0: the
+    factor 1 + 3a2/16 and van Noije–Ernst's a2 of the homogeneous cooling state.
 """
 
 from __future__ import annotations
 
-import sys
+import random
 
 import sympy as sp
 
-a, b, mu, beta, delta, C = sp.symbols("a b mu beta delta C", positive=True)
+p, q, b, e, C = sp.symbols("p q b e C", positive=True)
 d = sp.Symbol("d", positive=True)
-G, Ypar, Yperp2 = sp.symbols("G Y_par Y_perp2")  # |x|, y·x̂, |y − (y·x̂)x̂|²
-Bsym = {k: sp.Symbol(f"B{k}") for k in range(0, 12)}
+r, eps = sp.symbols("r epsilon", positive=True)
+G, Ypar, Yperp2 = sp.symbols("G Y_par Y_perp2")  # |x|, ỹ·x̂, |ỹ − (ỹ·x̂)x̂|²
+B = {k: sp.Symbol(f"B{k}") for k in range(12)}  # B_k = ∫dσ̂ Θ(σ̂·ĝ)(σ̂·ĝ)^k, eq. a5
+w = p + q
 
-#: ∫dσ̂ Θ(σ̂·ĝ) (σ̂·ĝ)^k = π^((d−1)/2) Γ((k+1)/2)/Γ((k+d)/2)   (eq. a5)
-
-
-def angular(u_power: int, c1_power: int):
-    """∫dσ̂ Θ(σ̂·ĝ)(σ̂·ĝ)^k (σ̂·c1)^m for m = 0, 1, 2, in terms of the symbols B_k, ĝ·c1 and c1².
-
-    m = 1: B_{k+1} ĝ·c1 (only the ĝ component survives);
-    m = 2: ∫ u^k σ̂_a σ̂_b = B_k/(k+d) [δ_ab + k ĝ_a ĝ_b]  (trace B_k, ĝĝ-projection B_{k+2}).
-    """
-    k = u_power
-    if c1_power == 0:
-        return Bsym[k]
-    if c1_power == 1:
-        return Bsym[k + 1] * GC1
-    if c1_power == 2:
-        return Bsym[k] / (k + d) * (C1SQ + k * GC1**2)
-    raise ValueError(c1_power)
+# c1 = (ỹ + p x)/w, c2 = (ỹ − q x)/w with ỹ = pq y: x has variance w/2 per component, ỹ pqw/2.
+GC1 = (Ypar + p * G) / w  # ĝ·c1
+C1SQ = (Ypar**2 + Yperp2 + 2 * p * G * Ypar + p**2 * G**2) / w**2
+C2SQ = (Ypar**2 + Yperp2 - 2 * q * G * Ypar + q**2 * G**2) / w**2
+VAR_X, VAR_Y = w / 2, p * q * w / 2
 
 
-# c1 and c2 in the (x, y) frame: c1 = (y + b x)/(a+b), c2 = (y − a x)/(a+b).
-S = a + b
-GC1 = (Ypar + b * G) / S  # ĝ·c1
-C1SQ = (Ypar**2 + Yperp2 + 2 * b * G * Ypar + b**2 * G**2) / S**2  # c1²
-C2SQ = (Ypar**2 + Yperp2 - 2 * a * G * Ypar + a**2 * G**2) / S**2  # c2²
-VAR_X = S / (2 * a * b)  # per-component variance of x = g
-VAR_Y = S / 2  # per-component variance of y
+def angular(k: int, m: int):
+    """∫dσ̂ Θ(σ̂·ĝ)(σ̂·ĝ)^k (σ̂·c1)^m: m = 0: B_k; m = 1: B_{k+1} ĝ·c1;
+    m = 2: B_k/(k+d) [c1² + k (ĝ·c1)²]  (∫ u^k σ̂σ̂ = B_k/(k+d)(1 + k ĝĝ): trace B_k, ĝĝ part B_{k+2})."""
+    if m == 0:
+        return B[k]
+    if m == 1:
+        return B[k + 1] * GC1
+    return B[k] / (k + d) * (C1SQ + k * GC1**2)
 
 
-def sonine_s2(x):
-    """S2(x) = x²/2 − (d+2)x/2 + d(d+2)/8."""
-    return x**2 / 2 - (d + 2) * x / 2 + d * (d + 2) / 8
-
-
-def collision_integrand(h_order: int):
-    """∫dσ̂ Θ(s) s [h(c1') − h(c1)] for h = c^2 or c^4, as a polynomial in G, ĝ·c1, c1², B_k.
-
-    With s = G u and D ≡ c1'² − c1² = −2 mu ω (σ̂·c1) + mu² ω²:
-      h = c²:  Δh = D;    h = c⁴:  Δh = 2 c1² D + D².
-    Expanded in powers of u and (σ̂·c1), each monomial G^p u^k (σ̂·c1)^m → G^p angular(k, m).
-    """
-    u, sc1 = sp.symbols("u sc1")
-    omega = beta * G * u + delta
-    D = -2 * mu * omega * sc1 + mu**2 * omega**2
-    c1sq = sp.Symbol("c1sq")
-    dh = D if h_order == 2 else 2 * c1sq * D + D**2
-    integrand = sp.expand(G * u * dh)
+def collision_integrand(order: int):
+    """F_h for h = c^order (2 or 4) after the σ̂ integral: s = G u, ω = b G u + e,
+    D = c1'² − c1² = −2ω(σ̂·c1) + ω²; Δh = D (c²) or 2c1²D + D² (c⁴)."""
+    u, sc1, c1sq = sp.symbols("u sc1 c1sq")
+    omega = b * G * u + e
+    D = -2 * omega * sc1 + omega**2
+    dh = D if order == 2 else 2 * c1sq * D + D**2
     result = 0
-    for (pu, pm), coefficient in sp.Poly(integrand, u, sc1).terms():
+    for (pu, pm), coefficient in sp.Poly(sp.expand(G * u * dh), u, sc1).terms():
         result += coefficient * angular(pu, pm)
     return sp.expand(result.subs(c1sq, C1SQ))
 
 
 def rising(z, n: int):
-    out = sp.Integer(1)
-    for r in range(n):
-        out *= z + r
-    return out
+    return sp.prod([z + k for k in range(n)]) if n > 0 else sp.Integer(1)
 
 
 def gaussian_average(expression):
-    """Average a polynomial in G, Y_par, Y_perp2 (each monomial carrying exactly one B_k) over the
-    Maxwellian pair. Returns C·(...) with C = π^((d−1)/2)/Γ(d/2).
-
-    ⟨Y_par^{2n}⟩ = VAR_Y^n (2n−1)!!,  ⟨Y_perp2^l⟩ = VAR_Y^l Π_{r<l}(d−1+2r),
-    B_k ⟨G^n⟩ = π^((d−1)/2)Γ((k+1)/2)/Γ((k+d)/2) · (2 VAR_X)^{n/2} Γ((d+n)/2)/Γ(d/2)
-             = C Γ((k+1)/2) (2VAR_X)^{n/2} Γ((d+n)/2)/Γ((d+k)/2),  n − k even.
-    """
-    expression = sp.expand(expression)
+    """⟨·⟩ of a polynomial in G, Y_par, Y_perp2 whose monomials carry one B_k each:
+    ⟨Y_par^{2n}⟩ = VAR_Y^n (2n−1)!!, ⟨Y_perp2^l⟩ = VAR_Y^l Π_{k<l}(d−1+2k),
+    B_k ⟨G^n⟩ = C Γ((k+1)/2) (2 VAR_X)^{n/2} Γ((d+n)/2)/Γ((d+k)/2)   (n − k even)."""
     total = 0
-    symbols = [G, Ypar, Yperp2] + [Bsym[k] for k in Bsym]
-    for monomial, coefficient in sp.Poly(expression, *symbols).terms():
+    symbols = [G, Ypar, Yperp2] + list(B.values())
+    for monomial, coefficient in sp.Poly(sp.expand(expression), *symbols).terms():
         n, m, l = monomial[:3]
-        bpowers = monomial[3:]
-        assert sum(bpowers) == 1, "every term must carry one angular factor"
-        k = bpowers.index(1)
+        assert sum(monomial[3:]) == 1
+        k = monomial[3:].index(1)
         if m % 2:
             continue
-        y_average = VAR_Y ** (m // 2) * sp.factorial2(m - 1) * VAR_Y**l * sp.prod(
-            [d - 1 + 2 * r for r in range(l)]
-        )
-        assert (n - k) % 2 == 0, (n, k)
+        y_average = VAR_Y ** (m // 2) * sp.factorial2(m - 1) * VAR_Y**l * sp.prod([d - 1 + 2 * j for j in range(l)])
+        assert (n - k) % 2 == 0
         half = (n - k) // 2
         ratio = rising((d + k) / 2, half) if half >= 0 else 1 / rising((d + n) / 2, -half)
-        x_average = C * sp.gamma(sp.Rational(k + 1, 2)) * (2 * VAR_X) ** sp.Rational(n, 2) * ratio
-        total += coefficient * y_average * x_average
+        total += coefficient * y_average * C * sp.gamma(sp.Rational(k + 1, 2)) * (2 * VAR_X) ** sp.Rational(n, 2) * ratio
     return total
 
 
-def theta_operator(expression, theta):
-    """(θ²/2 ∂²_θ + θ ∂_θ): turns a Maxwellian average into its S2(θc²)-weighted average."""
-    return theta**2 / 2 * sp.diff(expression, theta, 2) + theta * sp.diff(expression, theta)
+def S2(x):
+    return x**2 / 2 - (d + 2) * x / 2 + d * (d + 2) / 8
+
+
+# The compact forms transcribed in deltamix/sonine.py (r = p/w, ε = e/√w).
+ROOT_PI = sp.sqrt(sp.pi)
+COMPACT = {
+    "M2": b * (b - 2 * r) + eps**2 + ROOT_PI * eps * (b - r),
+    "S2i": r**2 * (b * (3 * b + 2 * r - 8) - eps**2) / 8,
+    "S2j": (1 - r) ** 2 * (b * (3 * b + 2 * r) - eps**2) / 8,
+    "M4": b * (b - 2 * r) * (2 * b**2 - 4 * b * r + (d + 2) * r + r**2)
+    + eps**2 * (6 * b**2 - 12 * b * r + (d + 2) * r + 3 * r**2) + eps**4
+    + ROOT_PI * eps * (b - r) * (3 * b**2 - 6 * b * r + (d + 2) * r + 2 * eps**2),
+    "S4i": r**2 / 8 * (
+        b * (30 * b**3 - (96 + 24 * r) * b**2 + (96 + 12 * d + (78 + 3 * d) * r - 9 * r**2) * b
+             - (32 + 16 * d + (80 + 16 * d) * r - (28 + 2 * d) * r**2 + 6 * r**3))
+        + 8 * ROOT_PI * eps * (b - 1) * (3 * b**2 - 6 * b + d + 2)
+        + eps**2 * (18 * b**2 + 12 * b * r - 48 * b + 32 + 4 * d - (26 + d) * r + 9 * r**2) - eps**4),
+    "S4j": (1 - r) ** 2 / 8 * (
+        b * (30 * b**3 - 24 * r * b**2 + 3 * (d + 2) * r * b - 9 * r**2 * b + 2 * (d + 2) * r**2 - 6 * r**3)
+        + 24 * ROOT_PI * eps * b**3 + eps**2 * (18 * b**2 + 12 * b * r - (d + 2) * r + 9 * r**2) - eps**4),
+}
+
+
+def dimensional(name: str, order: int):
+    """C w^{order/2+1/2}·compact, back in p, q, e."""
+    power = sp.Rational(3, 2) if order == 2 else sp.Rational(5, 2)
+    return C * w**power * COMPACT[name].subs({r: p / w, eps: e / sp.sqrt(w)})
+
+
+def assert_zero(expression, label: str, trials: int = 6):
+    """Exact zero test at random rational points (d included: 2, 3 and a non-integer)."""
+    rng = random.Random(label)
+    for _ in range(trials):
+        point = {p: sp.Rational(rng.randint(1, 40), rng.randint(1, 40)), q: sp.Rational(rng.randint(1, 40), rng.randint(1, 40)),
+                 b: sp.Rational(rng.randint(1, 40), 20), e: sp.Rational(rng.randint(0, 60), 20),
+                 d: rng.choice([2, 3, sp.Rational(7, 2)]), C: 1}
+        assert abs(sp.N(expression.subs(point), 50)) < sp.Float("1e-40"), (label, point)
 
 
 def derive():
-    results = {}
     for order in (2, 4):
         integrand = collision_integrand(order)
-        maxwell = sp.simplify(gaussian_average(integrand))
-        direct_i = gaussian_average(integrand * sonine_s2(a * C1SQ))
-        direct_j = gaussian_average(integrand * sonine_s2(b * C2SQ))
-        via_i = theta_operator(maxwell, a)
-        via_j = theta_operator(maxwell, b)
-        for label, direct, via in (("i", direct_i, via_i), ("j", direct_j, via_j)):
-            difference = sp.simplify(sp.expand(direct - via))
-            assert difference == 0, f"Φ^({label})[c^{order}]: direct and θ-derivative routes differ: {difference}"
-        results[order] = (maxwell, sp.simplify(via_i), sp.simplify(via_j))
-    return results
+        maxwell = sp.expand(gaussian_average(integrand))
+        assert_zero(maxwell - dimensional(f"M{order}", order), f"M{order}")
+        direct_i = gaussian_average(integrand * S2(C1SQ / p))
+        direct_j = gaussian_average(integrand * S2(C2SQ / q))
+        via_i = p**2 / 2 * sp.diff(maxwell, p, 2)
+        via_j = q**2 / 2 * sp.diff(maxwell, q, 2)
+        assert_zero(direct_i - via_i, f"Φ^(i)[c^{order}] direct vs derivative")
+        assert_zero(direct_j - via_j, f"Φ^(j)[c^{order}] direct vs derivative")
+        assert_zero(via_i - dimensional(f"S{order}i", order), f"S{order}i")
+        assert_zero(via_j - dimensional(f"S{order}j", order), f"S{order}j")
+        print(f"h = c^{order}: Maxwellian part and both Sonine parts verified")
 
 
-def check_against_eq_3_3(maxwell_2):
-    """ζ_ij(a2=0) = −(2a/d) K Φ^M[c²] must equal the paper's a3 + a14 (K = x_j χ_ij (σ_ij/σ̄)^{d−1})."""
-    theta_ij = a / b
-    delta_star = delta / 2
-    C_true = sp.pi ** ((d - 1) / 2) / sp.gamma(d / 2)
-    a3 = 4 * sp.pi ** ((d - 1) / 2) / (d * sp.gamma(d / 2)) * mu * beta * a ** sp.Rational(-1, 2) * sp.sqrt(
-        1 + theta_ij
-    ) * (1 - mu * beta * (1 + theta_ij) / 2)
-    a14 = -4 * sp.pi ** (d / 2) / (d * sp.gamma(d / 2)) * mu * delta_star * (
-        2 * mu * delta_star / sp.sqrt(sp.pi) * sp.sqrt(a) * sp.sqrt(1 + theta_ij) - 1 + mu * beta * (1 + theta_ij)
-    )
-    mine = -(2 * a / d) * maxwell_2.subs(C, C_true)
-    difference = sp.simplify(sp.expand(mine - a3 - a14))
-    assert difference == 0, difference
-    return True
+def check_limits():
+    theta_i, theta_j, mu, alpha, dstar, a2 = sp.symbols("theta_i theta_j mu alpha Deltastar a2", positive=True)
+    C_d = sp.pi ** ((d - 1) / 2) / sp.gamma(d / 2)
+    ij = theta_i / theta_j
+    substitution = {p: 1 / theta_i, q: 1 / theta_j, b: mu * (1 + alpha), e: 2 * mu * dstar, C: C_d}
+    zeta = -(2 * theta_i / d) * dimensional("M2", 2).subs(substitution)
+    a3 = 4 * sp.pi ** ((d - 1) / 2) / (d * sp.gamma(d / 2)) * mu * (1 + alpha) / sp.sqrt(theta_i) * sp.sqrt(1 + ij) * (
+        1 - mu * (1 + alpha) * (1 + ij) / 2)
+    a14 = -4 * sp.pi ** (d / 2) / (d * sp.gamma(d / 2)) * mu * dstar * (
+        2 * mu * dstar / ROOT_PI * sp.sqrt(theta_i) * sp.sqrt(1 + ij) - 1 + mu * (1 + alpha) * (1 + ij))
+    for _ in range(5):
+        point = {theta_i: sp.Rational(random.randint(1, 30), 7), theta_j: sp.Rational(random.randint(1, 30), 7),
+                 mu: sp.Rational(random.randint(1, 9), 10), alpha: sp.Rational(random.randint(1, 10), 10),
+                 dstar: sp.Rational(random.randint(0, 30), 10), d: random.choice([2, 3])}
+        assert abs(sp.N((zeta - a3 - a14).subs(point), 40)) < 1e-30
+    print("a2 = 0: the cooling rate is eq. 3.3 (a3 + a14)")
+    # One component, Δ = 0: p = q = 1, b = (1+α)/2, e = 0; both Sonine parts carry the same a2.
+    one = {p: 1, q: 1, b: (1 + alpha) / 2, e: 0}
+    m2 = sp.simplify(dimensional("M2", 2).subs(one))
+    s2 = sp.simplify((dimensional("S2i", 2) + dimensional("S2j", 2)).subs(one))
+    assert sp.simplify(s2 / m2 - sp.Rational(3, 16)) == 0
+    print("one component, Δ = 0: ζ* ∝ (1 − α²)(1 + 3a2/16)")
+    m4 = sp.simplify(dimensional("M4", 4).subs(one))
+    s4 = sp.simplify((dimensional("S4i", 4) + dimensional("S4j", 4)).subs(one))
+    # HCS: ∫c⁴J = −2ζ⟨c⁴⟩ with ζ = −(2/d)∫c²J and ⟨c⁴⟩ = d(d+2)(1+a2)/4, linear in a2.
+    hcs = sp.solve(sp.expand(m4 + a2 * s4 - (d + 2) * (m2 + a2 * (m2 + s2))), a2)[0]
+    van_noije_ernst = 16 * (1 - alpha) * (1 - 2 * alpha**2) / (9 + 24 * d - alpha * (41 - 8 * d) + 30 * alpha**2 * (1 - alpha))
+    assert sp.simplify(hcs - van_noije_ernst) == 0
+    print("one component, Δ = 0: the HCS a2 is van Noije–Ernst's 16(1−α)(1−2α²)/(9+24d−α(41−8d)+30α²(1−α))")
 
 
 def main():
-    results = derive()
-    check_against_eq_3_3(results[2][0])
-    names = {2: "second", 4: "fourth"}
-    for order, (maxwell, sonine_i, sonine_j) in results.items():
-        print(f"# ---- h = c^{order} ({names[order]} moment) ----")
-        for label, expression in (("Phi_M", maxwell), ("Phi_i", sonine_i), ("Phi_j", sonine_j)):
-            collected = sp.collect(sp.expand(expression / C), [delta, mu, beta], evaluate=True)
-            if "--python" in sys.argv:
-                print(f"{label}_{order} = C * ({sp.pycode(collected)})")
-            else:
-                print(f"{label}[c^{order}] / C =")
-                sp.pprint(sp.collect(sp.expand(expression / C), delta, evaluate=False), use_unicode=True)
-    print("# checks passed: direct Sonine averages == θ-derivative identity; a2=0 second moment == eq. 3.3")
+    derive()
+    check_limits()
+    print("\nCompact pair polynomials (deltamix/sonine.py, docs/sonine.md):")
+    for name, expression in COMPACT.items():
+        print(f"  {name} = {sp.collect(sp.expand(expression), [eps, b])}")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,191 @@
+"""The first Sonine approximation against DSMC for the paper's Cases I–III (issue 6).
+
+For every case and α in {0.9, 0.7, 0.5, 0.4} it computes the Maxwellian (eq. 3.3) and the
+Sonine steady states, runs DSMC (``deltamix dsmc ... --json``, DESIGN §3) on the same mixture
+and writes a Markdown table with T*, T1/T2 and the kurtoses κ_i, and the two acceptance checks
+of the issue: |κ_i(Sonine) − κ_i(DSMC)| ≤ 0.02, and at every α ≤ 0.7 the Sonine T* and T1/T2
+closer to DSMC than the Maxwellian ones ("gap closed" = 1 − |Sonine − DSMC|/|Maxwell − DSMC|).
+
+    python docs/sonine_vs_dsmc.py --theory-only              # predictions only (no DSMC needed)
+    python docs/sonine_vs_dsmc.py [--particles N] [--collisions-per-particle C] [--seed S]
+                                  [--out docs/sonine_vs_dsmc.md] [--jobs J]
+
+The DSMC runs are the slow part (28 systems); with ``--jobs`` they run J at a time. The DSMC
+results are cached in ``--cache`` (JSON lines, keyed by system and run parameters), so an
+interrupted run resumes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from deltamix import theory
+from deltamix.reproduce import case_one, case_three, case_two
+
+ALPHAS = (0.9, 0.7, 0.5, 0.4)
+KURTOSIS_TOLERANCE = 0.02
+
+#: (label, builder(α)) — Fig. 1: σ1 = 2σ2, φ = 0, m1/m2 = 2 and 1/2; Fig. 2: σ1 = σ2, m1/m2 up to 10;
+#: Case II: Δ12 = λΔ11; Case III: Δ22 = λΔ11, Δ12 = (Δ11+Δ22)/2. All equimolar, d = 2, φ = 0.
+CASES = [
+    ("I  m1/m2=2,   σ1/σ2=2", lambda a: case_one(2.0, 2.0, a)),
+    ("I  m1/m2=1/2, σ1/σ2=2", lambda a: case_one(0.5, 2.0, a)),
+    ("I  m1/m2=5,   σ1/σ2=1", lambda a: case_one(5.0, 1.0, a)),
+    ("I  m1/m2=10,  σ1/σ2=1", lambda a: case_one(10.0, 1.0, a)),
+    ("II λ=2", lambda a: case_two(2.0, a)),
+    ("II λ=0.9", lambda a: case_two(0.9, a)),
+    ("II λ=0", lambda a: case_two(0.0, a)),
+    ("III λ=2", lambda a: case_three(2.0, a)),
+    ("III λ=5", lambda a: case_three(5.0, a)),
+    ("III λ=10", lambda a: case_three(10.0, a)),
+]
+
+#: DSMC kurtoses quoted in the paper's text (Sec. IV, Case I).
+PAPER_DSMC = {
+    ("I  m1/m2=1/2, σ1/σ2=2", 0.9): (-0.046, -0.034),
+    ("I  m1/m2=1/2, σ1/σ2=2", 0.4): (-0.13, -0.087),
+    ("I  m1/m2=10,  σ1/σ2=1", 0.7): (-0.039, -0.12),
+}
+
+
+def run_dsmc(system, particles: int, collisions: int, seed: int) -> dict:
+    """One DSMC steady state through the command line of DESIGN §3 (JSON: T_star, T_ratio,
+    kurtosis and their _err)."""
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "system.toml"
+        system.save(path)
+        command = [sys.executable, "-m", "deltamix.cli", "dsmc", str(path), "--particles", str(particles),
+                   "--collisions-per-particle", str(collisions), "--seed", str(seed), "--json"]
+        run = subprocess.run(command, capture_output=True, text=True)
+    if run.returncode != 0:
+        raise RuntimeError(f"deltamix dsmc failed ({run.returncode}): {run.stderr.strip()}")
+    return json.loads(run.stdout)
+
+
+_CACHE_LOCK = threading.Lock()
+
+
+def cached_dsmc(cache: Path, system, particles: int, collisions: int, seed: int) -> dict:
+    key = json.dumps([system.to_dict(), particles, collisions, seed], sort_keys=True)
+    with _CACHE_LOCK:
+        if cache.exists():
+            for line in cache.read_text().splitlines():
+                entry = json.loads(line)
+                if entry["key"] == key:
+                    return entry["result"]
+    result = run_dsmc(system, particles, collisions, seed)
+    with _CACHE_LOCK, cache.open("a") as handle:
+        handle.write(json.dumps({"key": key, "result": result}) + "\n")
+    return result
+
+
+def closed_fraction(sonine: float, maxwell: float, dsmc: float) -> float:
+    """1 − |Sonine − DSMC|/|Maxwell − DSMC|: 1 closes the gap, 0 leaves it, < 0 widens it."""
+    gap = abs(maxwell - dsmc)
+    return float("nan") if gap == 0 else 1.0 - abs(sonine - dsmc) / gap
+
+
+def predictions():
+    rows = []
+    for label, builder in CASES:
+        systems = [builder(a) for a in ALPHAS]
+        maxwell = theory.steady_states(systems)
+        sonine = theory.steady_states(systems, approximation="sonine")
+        for alpha, system, m, s in zip(ALPHAS, systems, maxwell, sonine):
+            rows.append(dict(case=label, alpha=alpha, system=system, maxwell=m, sonine=s))
+    return rows
+
+
+def theory_table(rows) -> str:
+    lines = [
+        "| case | α | T* Maxwell | T* Sonine | T1/T2 Maxwell | T1/T2 Sonine | κ1 Sonine | κ2 Sonine | κ DSMC (paper) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for row in rows:
+        m, s = row["maxwell"], row["sonine"]
+        paper = PAPER_DSMC.get((row["case"], row["alpha"]))
+        lines.append(
+            f"| {row['case']} | {row['alpha']} | {m.T_star:.4f} | {s.T_star:.4f} | {m.T_ratio:.4f} | {s.T_ratio:.4f} | "
+            f"{s.kurtosis[0]:+.4f} | {s.kurtosis[1]:+.4f} | {'' if paper is None else f'{paper[0]:+.3f}, {paper[1]:+.3f}'} |"
+        )
+    return "\n".join(lines)
+
+
+def comparison_table(rows) -> tuple:
+    lines = [
+        "| case | α | T* DSMC | T* Maxwell | T* Sonine | gap closed | T1/T2 DSMC | T1/T2 Maxwell | T1/T2 Sonine | gap closed "
+        "| κ1 DSMC | κ1 Sonine | κ2 DSMC | κ2 Sonine | checks |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    failures = []
+    for row in rows:
+        m, s, d = row["maxwell"], row["sonine"], row["dsmc"]
+        kurtosis_ok = all(abs(s.kurtosis[i] - d["kurtosis"][i]) <= KURTOSIS_TOLERANCE for i in range(2))
+        checks = [] if kurtosis_ok else ["κ"]
+        closed_T = closed_fraction(s.T_star, m.T_star, d["T_star"])
+        closed_ratio = closed_fraction(s.T_ratio, m.T_ratio, d["T_ratio"])
+        if row["alpha"] <= 0.7:
+            if not abs(s.T_star - d["T_star"]) < abs(m.T_star - d["T_star"]):
+                checks.append("T*")
+            # Case II has T1/T2 = 1 exactly in both theories and in DSMC: nothing to close.
+            if m.T_ratio != s.T_ratio and not abs(s.T_ratio - d["T_ratio"]) < abs(m.T_ratio - d["T_ratio"]):
+                checks.append("T1/T2")
+        if checks:
+            failures.append((row["case"], row["alpha"], checks))
+        lines.append(
+            f"| {row['case']} | {row['alpha']} | {d['T_star']:.4f} ± {d['T_star_err']:.4f} | {m.T_star:.4f} | "
+            f"{s.T_star:.4f} | {closed_T:+.2f} | {d['T_ratio']:.4f} ± {d['T_ratio_err']:.4f} | {m.T_ratio:.4f} | "
+            f"{s.T_ratio:.4f} | {closed_ratio:+.2f} | {d['kurtosis'][0]:+.4f} ± {d['kurtosis_err'][0]:.4f} | "
+            f"{s.kurtosis[0]:+.4f} | {d['kurtosis'][1]:+.4f} ± {d['kurtosis_err'][1]:.4f} | {s.kurtosis[1]:+.4f} | "
+            f"{'ok' if not checks else 'FAIL ' + ', '.join(checks)} |"
+        )
+    return "\n".join(lines), failures
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--theory-only", action="store_true", help="print the predictions, run no DSMC")
+    parser.add_argument("--particles", type=int, default=20_000)
+    parser.add_argument("--collisions-per-particle", type=int, default=2_000)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--cache", default="sonine_vs_dsmc.cache.jsonl")
+    parser.add_argument("--out", default=None, help="also write the Markdown table to this file")
+    args = parser.parse_args(argv)
+    rows = predictions()
+    if args.theory_only:
+        table = theory_table(rows)
+        print(table)
+        if args.out:
+            Path(args.out).write_text(table + "\n")
+        return 0
+    cache = Path(args.cache)
+
+    def simulate(row):
+        return cached_dsmc(cache, row["system"], args.particles, args.collisions_per_particle, args.seed)
+
+    with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        for row, result in zip(rows, pool.map(simulate, rows)):
+            row["dsmc"] = result
+    table, failures = comparison_table(rows)
+    header = (f"DSMC: {args.particles} particles, {args.collisions_per_particle} collisions per particle, "
+              f"seed {args.seed}; φ = 0, d = 2, x1 = 1/2.\n\n")
+    print(header + table)
+    if args.out:
+        Path(args.out).write_text(header + table + "\n")
+    for case, alpha, checks in failures:
+        print(f"check failed: {case}, α = {alpha}: {', '.join(checks)}", file=sys.stderr)
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
