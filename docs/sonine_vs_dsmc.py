@@ -10,7 +10,7 @@ closer to DSMC than the Maxwellian ones ("gap closed" = 1 − |Sonine − DSMC|/
     python docs/sonine_vs_dsmc.py [--particles N] [--collisions-per-particle C] [--seed S]
                                   [--out docs/sonine_vs_dsmc.md] [--jobs J]
 
-The DSMC runs are the slow part (28 systems); with ``--jobs`` they run J at a time. The DSMC
+The DSMC runs are the slow part (40 systems); with ``--jobs`` they run J at a time. The DSMC
 results are cached in ``--cache`` (JSON lines, keyed by system and run parameters), so an
 interrupted run resumes.
 """
