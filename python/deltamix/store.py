@@ -1,0 +1,866 @@
+"""Run specifications and the results store: every run of a sweep, kept on disk so that nothing
+completed is ever lost or computed twice.
+
+A :class:`RunSpec` says what to run: a system (as the mapping of its system file), a method
+(``"theory"``, ``"dsmc"`` or ``"md"``), the method's parameters and a seed. Its :meth:`RunSpec.key`
+is a hash of its canonical JSON and the package version, and names the run's directory in a
+:class:`ResultsStore`::
+
+    STORE/
+      deltamix-store.json          marks the directory as a store (format number)
+      dsmc-3f9c…/                  one completed run, named by spec.key()
+        spec.json                  {"key", "version", "spec": RunSpec.to_dict()}
+        result.json                the small result: scalars and short lists (T_star, gamma, …)
+        metadata.json              version, host, pid, python, started, finished, wall_seconds, files
+        series.json                large outputs (time series, g_ij, GSD snapshots, …) beside it
+      _failures/<key>.json         the last failure of a run not yet stored (spec, error, traceback)
+      _tmp/<key>.<host>.<pid>.<token>/   a run being written
+
+A run directory is written as ``_tmp/…`` and renamed to its key only once complete, so a
+directory named by a key is always complete; a crash leaves at most a temporary directory,
+which every reader ignores and :meth:`ResultsStore.remove_stale_temporaries` deletes. The
+rename of a directory onto an existing one fails, so when two writers finish the same run (a
+task rescheduled after a lost worker, two sweeps over one store) the first one wins and the
+run is stored exactly once. A stored run is never overwritten.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import datetime
+import hashlib
+import json
+import math
+import os
+import platform
+import secrets
+import shutil
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Union
+
+import numpy as np
+
+from . import __version__
+from .system import System
+
+__all__ = [
+    "METHODS",
+    "OUTPUT_FILE_OPTIONS",
+    "RunSpec",
+    "SpecError",
+    "ResultsStore",
+    "StoredRun",
+    "PendingRun",
+    "RunTable",
+    "read_csv",
+]
+
+#: The methods a RunSpec can name.
+METHODS = ("theory", "dsmc", "md")
+
+#: Options whose value names an output file. In a spec they hold a bare file name; the run
+#: writes that file inside its own run directory (so the key never depends on where the store is).
+OUTPUT_FILE_OPTIONS = {"theory": (), "dsmc": (), "md": ("snapshots", "checkpoint")}
+
+#: Output files of a simulation run, beside result.json: the time series (``TimeSeries.to_dict()``)
+#: and the result fields too large for the table (arrays of more than LARGE_VALUE_SIZE numbers).
+SERIES_FILE = "series.json"
+LARGE_OUTPUTS_FILE = "large_outputs.json"
+LARGE_VALUE_SIZE = 64
+
+#: The store format written to ``deltamix-store.json``.
+STORE_FORMAT = 1
+_MARKER = "deltamix-store.json"
+_TMP = "_tmp"
+_FAILURES = "_failures"
+
+
+class SpecError(ValueError):
+    """An invalid run specification; ``field`` names the offending field (``parameters.particles``)."""
+
+    def __init__(self, field: str, message: str):
+        self.field = field
+        super().__init__(f"{field}: {message}")
+
+
+# -- canonical JSON --------------------------------------------------------------------------
+
+
+def _jsonable(value: Any, where: str = "value") -> Any:
+    """Plain JSON types: numpy scalars/arrays become numbers/lists, tuples lists, non-finite floats None."""
+    if isinstance(value, Mapping):
+        out = {}
+        for key, item in value.items():
+            if not isinstance(key, str):
+                raise TypeError(f"{where}: keys must be strings, got {key!r}")
+            out[key] = _jsonable(item, f"{where}.{key}")
+        return out
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist(), where)
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(item, where) for item in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if value is None or isinstance(value, str):
+        return value
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"{where}: {type(value).__name__} is not JSON-serialisable ({value!r})")
+
+
+def _canonical_numbers(value: Any) -> Any:
+    """Integral floats become ints, so that ``1000`` and ``1000.0`` name the same run."""
+    if isinstance(value, dict):
+        return {key: _canonical_numbers(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [_canonical_numbers(item) for item in value]
+    if isinstance(value, float) and value.is_integer() and abs(value) < 2**53:
+        return int(value)
+    return value
+
+
+def canonical_json(value: Any) -> str:
+    """Sorted keys, no whitespace, no NaN: the same data always gives the same text."""
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+# -- the run specification ---------------------------------------------------------------------
+
+
+def _positive_integer(field: str, value: Any) -> int:
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise SpecError(field, f"must be a positive integer, got {value!r}")
+    if not float(value).is_integer() or value < 1:
+        raise SpecError(field, f"must be a positive integer, got {value!r}")
+    return int(value)
+
+
+@dataclass(frozen=True, eq=False)
+class RunSpec:
+    """One run of a sweep: small, picklable, hashable, validated when built.
+
+    Parameters
+    ----------
+    system : System or mapping
+        The mixture; stored as ``System.to_dict()`` (validated, canonical form).
+    method : str
+        ``"theory"`` (:func:`deltamix.theory.steady_state`; parameters are its keyword options),
+        ``"dsmc"`` or ``"md"`` (parameters ``particles`` (int ≥ 1) and ``collisions_per_particle``
+        (> 0) are required; every other parameter is passed to the engine's ``run`` as a keyword).
+    parameters : mapping
+        JSON-able method parameters. Integral floats are stored as ints. The output-file options
+        of :data:`OUTPUT_FILE_OPTIONS` (MD ``snapshots``, ``checkpoint``) must be bare file names:
+        the file is written inside the run's directory.
+    seed : int
+        Seed of the random generator (≥ 0); recorded for theory runs too, where it is unused.
+
+    Two specs are equal, and hash equal, when their canonical JSON is equal.
+    """
+
+    system: Dict[str, Any]
+    method: str
+    parameters: Dict[str, Any] = field(default_factory=dict)
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.method not in METHODS:
+            raise SpecError("method", f"must be one of {', '.join(METHODS)}, got {self.method!r}")
+        system = self.system
+        if isinstance(system, System):
+            system = system.to_dict()
+        elif isinstance(system, Mapping):
+            system = System.from_dict(system).to_dict()
+        else:
+            raise SpecError("system", f"must be a System or its mapping, got {type(system).__name__}")
+        object.__setattr__(self, "system", system)
+
+        if not isinstance(self.parameters, Mapping):
+            raise SpecError("parameters", f"must be a mapping, got {type(self.parameters).__name__}")
+        try:
+            parameters = _canonical_numbers(_jsonable(dict(self.parameters), "parameters"))
+        except TypeError as error:
+            raise SpecError("parameters", str(error)) from None
+        if self.method in ("dsmc", "md"):
+            for required in ("particles", "collisions_per_particle"):
+                if required not in parameters:
+                    raise SpecError(f"parameters.{required}", f"is required for method {self.method!r}")
+            parameters["particles"] = _positive_integer("parameters.particles", parameters["particles"])
+            cpp = parameters["collisions_per_particle"]
+            if isinstance(cpp, bool) or not isinstance(cpp, (int, float)) or not cpp > 0:
+                raise SpecError("parameters.collisions_per_particle", f"must be a number > 0, got {cpp!r}")
+        for option in OUTPUT_FILE_OPTIONS[self.method]:
+            if option in parameters and parameters[option] is not None:
+                name = parameters[option]
+                if not isinstance(name, str) or not name or name != Path(name).name or name in (".", ".."):
+                    raise SpecError(
+                        f"parameters.{option}",
+                        f"must be a bare file name (it is written inside the run directory), got {name!r}",
+                    )
+        object.__setattr__(self, "parameters", parameters)
+
+        seed = self.seed
+        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise SpecError("seed", f"must be an integer >= 0, got {seed!r}")
+        object.__setattr__(self, "seed", int(seed))
+
+    # -- identity --------------------------------------------------------------------------
+
+    def to_dict(self) -> dict:
+        """``{"method", "system", "parameters", "seed"}``, plain JSON types (copies)."""
+        return json.loads(self.canonical_json())
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "RunSpec":
+        unknown = sorted(set(data) - {"method", "system", "parameters", "seed"})
+        if unknown:
+            raise SpecError(unknown[0], "unknown key (allowed: method, parameters, seed, system)")
+        for required in ("method", "system"):
+            if required not in data:
+                raise SpecError(required, "is required")
+        return cls(
+            system=data["system"], method=data["method"], parameters=data.get("parameters", {}), seed=data.get("seed", 0)
+        )
+
+    def canonical_json(self) -> str:
+        return canonical_json(
+            {"method": self.method, "system": self.system, "parameters": self.parameters, "seed": self.seed}
+        )
+
+    def key(self, version: Optional[str] = None) -> str:
+        """``"<method>-<24 hex digits>"``: the first 96 bits of the SHA-256 of the canonical JSON of
+        ``{"spec": …, "version": deltamix.__version__}``. Stable across processes, hosts and Python
+        versions; a new package version gives new keys (runs are never mixed across versions)."""
+        version = __version__ if version is None else version
+        text = canonical_json({"spec": json.loads(self.canonical_json()), "version": version})
+        return f"{self.method}-{hashlib.sha256(text.encode()).hexdigest()[:24]}"
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, RunSpec):
+            return NotImplemented
+        return self.canonical_json() == other.canonical_json()
+
+    def __hash__(self) -> int:
+        return hash(self.canonical_json())
+
+    # -- convenience -------------------------------------------------------------------------
+
+    def to_system(self) -> System:
+        return System.from_dict(self.system)
+
+    def replace(self, **changes) -> "RunSpec":
+        """A copy with ``system``, ``method``, ``parameters`` or ``seed`` changed."""
+        data = {"system": self.system, "method": self.method, "parameters": self.parameters, "seed": self.seed}
+        unknown = set(changes) - set(data)
+        if unknown:
+            raise TypeError(f"RunSpec.replace: unknown field(s) {sorted(unknown)}")
+        data.update(changes)
+        return RunSpec(**data)
+
+    def describe(self) -> str:
+        """One line for messages: method, seed, parameters and the system's parameters."""
+        system = self.system
+        species = system["species"]
+        parts = [self.method]
+        if self.method != "theory":
+            parts.append(f"seed={self.seed}")
+        parts += [f"{name}={value}" for name, value in sorted(self.parameters.items())]
+        parts.append(f"dim={system['dim']} phi={system['phi']:g}")
+        parts.append("m=" + ",".join(f"{entry['mass']:g}" for entry in species))
+        parts.append("sigma=" + ",".join(f"{entry['diameter']:g}" for entry in species))
+        parts.append("x=" + ",".join(f"{entry['fraction']:g}" for entry in species))
+        parts.append(f"alpha={_short(system['collisions']['alpha'])} delta={_short(system['collisions']['delta'])}")
+        return " ".join(parts)
+
+
+def _short(matrix: Any) -> str:
+    if isinstance(matrix, list):
+        return "[" + ";".join(",".join(f"{v:g}" for v in row) for row in matrix) + "]"
+    return f"{matrix:g}"
+
+
+# -- files -----------------------------------------------------------------------------------
+
+
+def _fsync_directory(path: Path) -> None:
+    if os.name != "posix":
+        return
+    descriptor = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(descriptor)
+    finally:
+        os.close(descriptor)
+
+
+def write_json(path: Path, data: Any) -> None:
+    """Writes JSON (indented, no NaN) and flushes it to disk."""
+    text = json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n"
+    with open(path, "w", encoding="utf-8") as handle:
+        handle.write(text)
+        handle.flush()
+        os.fsync(handle.fileno())
+
+
+def _write_json_atomically(path: Path, data: Any) -> None:
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}")
+    try:
+        write_json(temporary, data)
+        os.replace(temporary, path)
+    finally:
+        if temporary.exists():
+            temporary.unlink()
+
+
+def _now() -> str:
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="microseconds")
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's process
+        return True
+    except OSError:
+        return False
+    return True
+
+
+# -- the store -------------------------------------------------------------------------------
+
+
+@dataclass
+class StoredRun:
+    """A completed run read back from the store: ``key``, ``path`` (its directory), ``spec``,
+    ``result`` (the small result dict), ``metadata`` (version, host, timestamps, wall_seconds, files)."""
+
+    key: str
+    path: Path
+    spec: RunSpec
+    result: Dict[str, Any]
+    metadata: Dict[str, Any]
+
+    @property
+    def files(self) -> List[str]:
+        """Names of the files in the run directory, large outputs included."""
+        return sorted(entry.name for entry in self.path.iterdir())
+
+    def output(self, name: str) -> Path:
+        """Path of an output file of this run (``series.json``, ``snapshots.gsd``, …)."""
+        path = self.path / name
+        if not path.exists():
+            raise FileNotFoundError(f"run {self.key} has no output {name!r} (it has: {', '.join(self.files)})")
+        return path
+
+    def series(self) -> dict:
+        """The time series a simulation stored (``TimeSeries.to_dict()`` of :mod:`deltamix.results`)."""
+        return json.loads(self.output(SERIES_FILE).read_text())
+
+    def simulation(self):
+        """The :class:`deltamix.results.SimulationResult` of a DSMC or MD run, time series included."""
+        from .results import SimulationResult
+
+        if self.spec.method not in ("dsmc", "md"):
+            raise ValueError(f"run {self.key} is a {self.spec.method!r} run, not a simulation")
+        data = {k: v for k, v in self.result.items() if k != "outputs"}
+        large = self.path / LARGE_OUTPUTS_FILE
+        if large.exists():
+            data.update(json.loads(large.read_text()))
+        data["series"] = self.series()
+        return SimulationResult.from_dict(data)
+
+
+class PendingRun:
+    """A run being written: ``path`` is its temporary directory inside the store, where large
+    outputs go; :meth:`commit` writes ``result.json`` and ``metadata.json`` and renames the
+    directory to the run's key. Use through :meth:`ResultsStore.writing`."""
+
+    def __init__(self, store: "ResultsStore", spec: RunSpec):
+        self.store = store
+        self.spec = spec
+        self.key = spec.key()
+        self.started = _now()
+        self._clock = time.perf_counter()
+        token = secrets.token_hex(4)
+        self.path = store.path / _TMP / f"{self.key}.{platform.node()}.{os.getpid()}.{token}"
+        self.path.mkdir(parents=True)
+        write_json(self.path / "spec.json", {"key": self.key, "version": __version__, "spec": spec.to_dict()})
+        self.committed = False
+
+    def commit(self, result: Mapping[str, Any], *, wall_seconds: Optional[float] = None) -> bool:
+        """Stores the run. Returns True, or False when the run was already stored by another
+        writer (then this copy is discarded and the stored one kept)."""
+        wall = time.perf_counter() - self._clock if wall_seconds is None else float(wall_seconds)
+        write_json(self.path / "result.json", result)
+        files = sorted(entry.name for entry in self.path.iterdir()) + ["metadata.json"]
+        for name in files:
+            entry = self.path / name
+            if entry.is_file() and name not in ("spec.json", "result.json"):
+                with open(entry, "rb") as handle:
+                    os.fsync(handle.fileno())
+        metadata = {
+            "key": self.key,
+            "version": __version__,
+            "method": self.spec.method,
+            "host": platform.node(),
+            "pid": os.getpid(),
+            "python": platform.python_version(),
+            "started": self.started,
+            "finished": _now(),
+            "wall_seconds": wall,
+            "files": sorted(files),
+        }
+        write_json(self.path / "metadata.json", metadata)
+        _fsync_directory(self.path)
+        target = self.store.path / self.key
+        try:
+            os.rename(self.path, target)
+        except OSError:
+            if target.exists():  # another writer finished first: keep theirs
+                shutil.rmtree(self.path, ignore_errors=True)
+                self.committed = False
+                return False
+            raise
+        _fsync_directory(self.store.path)
+        self.committed = True
+        self.store.clear_failure(self.spec)
+        return True
+
+    def discard(self) -> None:
+        shutil.rmtree(self.path, ignore_errors=True)
+
+
+class ResultsStore:
+    """A directory of completed runs, one subdirectory per run named by ``RunSpec.key()``.
+
+    ``ResultsStore(path)`` opens the store, creating it (and its parents) when missing (unless
+    ``create=False``, then a missing store raises FileNotFoundError); a
+    non-empty directory that is not a store is refused, so a typo cannot scatter runs into an
+    unrelated folder. Iterating yields :class:`StoredRun` in key order. Safe for several
+    processes and hosts at once (the writes are atomic renames, see the module docstring).
+    """
+
+    def __init__(self, path: Union[str, os.PathLike], *, create: bool = True):
+        self.path = Path(path).absolute()
+        marker = self.path / _MARKER
+        if not create and not marker.exists():
+            raise FileNotFoundError(f"{self.path}: no deltamix results store here (host {platform.node()})")
+        if marker.exists():
+            info = json.loads(marker.read_text())
+            if info.get("format") != STORE_FORMAT:
+                raise ValueError(f"{self.path}: store format {info.get('format')!r}, this deltamix reads {STORE_FORMAT}")
+        else:
+            if self.path.exists() and any(self.path.iterdir()):
+                raise ValueError(f"{self.path}: not a deltamix results store (no {_MARKER}) and not empty")
+            self.path.mkdir(parents=True, exist_ok=True)
+            _write_json_atomically(marker, {"format": STORE_FORMAT, "created": _now(), "created_by": __version__})
+        (self.path / _TMP).mkdir(exist_ok=True)
+        (self.path / _FAILURES).mkdir(exist_ok=True)
+
+    def __repr__(self) -> str:
+        return f"ResultsStore({str(self.path)!r})"
+
+    def __reduce__(self):
+        return (ResultsStore, (str(self.path),))
+
+    # -- completed runs --------------------------------------------------------------------
+
+    @staticmethod
+    def _key(spec_or_key: Union[RunSpec, str]) -> str:
+        return spec_or_key if isinstance(spec_or_key, str) else spec_or_key.key()
+
+    def run_path(self, spec_or_key: Union[RunSpec, str]) -> Path:
+        """The directory a run has (or will have) in this store."""
+        return self.path / self._key(spec_or_key)
+
+    def has(self, spec_or_key: Union[RunSpec, str]) -> bool:
+        """True when the run is stored (completed); failures and runs being written do not count."""
+        return (self.run_path(spec_or_key) / "result.json").is_file()
+
+    __contains__ = has
+
+    def load(self, spec_or_key: Union[RunSpec, str]) -> dict:
+        """The small result dict of a stored run; KeyError when it is not stored."""
+        return self.load_run(spec_or_key).result
+
+    def load_run(self, spec_or_key: Union[RunSpec, str]) -> StoredRun:
+        key = self._key(spec_or_key)
+        path = self.path / key
+        if not (path / "result.json").is_file():
+            raise KeyError(f"run {key} is not in the store {self.path}")
+        spec_data = json.loads((path / "spec.json").read_text())
+        return StoredRun(
+            key=key,
+            path=path,
+            spec=RunSpec.from_dict(spec_data["spec"]),
+            result=json.loads((path / "result.json").read_text()),
+            metadata=json.loads((path / "metadata.json").read_text()),
+        )
+
+    def load_simulation(self, spec_or_key: Union[RunSpec, str]):
+        """The full :class:`deltamix.results.SimulationResult` of a stored DSMC or MD run."""
+        return self.load_run(spec_or_key).simulation()
+
+    def keys(self) -> List[str]:
+        """Keys of the completed runs, sorted."""
+        return sorted(
+            entry.name
+            for entry in self.path.iterdir()
+            if entry.is_dir() and not entry.name.startswith(("_", ".")) and (entry / "result.json").is_file()
+        )
+
+    def __iter__(self) -> Iterator[StoredRun]:
+        for key in self.keys():
+            yield self.load_run(key)
+
+    def __len__(self) -> int:
+        return len(self.keys())
+
+    @contextlib.contextmanager
+    def writing(self, spec: RunSpec) -> Iterator[PendingRun]:
+        """Context for writing a run: yields a :class:`PendingRun` whose ``path`` takes the large
+        outputs; call ``pending.commit(result)`` inside. Leaving without a commit (an exception,
+        an interrupt) deletes the temporary directory; nothing is stored."""
+        pending = PendingRun(self, spec)
+        try:
+            yield pending
+        finally:
+            if not pending.committed:
+                pending.discard()
+
+    def save(self, spec: RunSpec, result: Mapping[str, Any], *, files: Optional[Mapping[str, Union[str, os.PathLike]]] = None,
+             wall_seconds: Optional[float] = None) -> bool:
+        """Stores a result computed elsewhere. ``files`` maps output names in the run directory
+        to existing files, which are copied in. Returns False (and changes nothing) when the
+        run is already stored."""
+        if self.has(spec):
+            return False
+        with self.writing(spec) as pending:
+            for name, source in (files or {}).items():
+                if name != Path(name).name or name in ("spec.json", "result.json", "metadata.json"):
+                    raise ValueError(f"files: {name!r} must be a bare file name other than spec/result/metadata.json")
+                shutil.copyfile(source, pending.path / name)
+            return pending.commit(result, wall_seconds=wall_seconds)
+
+    def remove(self, spec_or_key: Union[RunSpec, str]) -> bool:
+        """Deletes a stored run (so that the next sweep recomputes it). True if there was one."""
+        path = self.run_path(spec_or_key)
+        if not path.exists():
+            return False
+        # Rename first so that no reader ever sees a half-deleted run.
+        doomed = self.path / _TMP / f"removed.{path.name}.{secrets.token_hex(4)}"
+        os.rename(path, doomed)
+        shutil.rmtree(doomed)
+        return True
+
+    # -- failures --------------------------------------------------------------------------
+
+    def record_failure(self, spec: RunSpec, error: str, traceback: str = "", *, host: Optional[str] = None) -> dict:
+        """Records that a run failed (``error`` one line, ``traceback`` text). A failure never
+        blocks a retry: :meth:`has` stays False and the next sweep runs the spec again."""
+        key = spec.key()
+        path = self.path / _FAILURES / f"{key}.json"
+        attempts = 1
+        if path.exists():
+            with contextlib.suppress(ValueError, OSError):
+                attempts = int(json.loads(path.read_text()).get("attempts", 0)) + 1
+        record = {
+            "key": key,
+            "version": __version__,
+            "spec": spec.to_dict(),
+            "error": error,
+            "traceback": traceback,
+            "host": host or platform.node(),
+            "time": _now(),
+            "attempts": attempts,
+        }
+        _write_json_atomically(path, record)
+        return record
+
+    def clear_failure(self, spec_or_key: Union[RunSpec, str]) -> None:
+        with contextlib.suppress(FileNotFoundError):
+            (self.path / _FAILURES / f"{self._key(spec_or_key)}.json").unlink()
+
+    def failure(self, spec_or_key: Union[RunSpec, str]) -> Optional[dict]:
+        """The failure record of a run that is not stored, or None."""
+        key = self._key(spec_or_key)
+        path = self.path / _FAILURES / f"{key}.json"
+        if self.has(key) or not path.exists():
+            return None
+        return json.loads(path.read_text())
+
+    def failures(self) -> List[dict]:
+        """Failure records of the runs that are still not stored, sorted by key."""
+        records = []
+        for path in sorted((self.path / _FAILURES).glob("*.json")):
+            if not self.has(path.stem):
+                with contextlib.suppress(ValueError, OSError):
+                    records.append(json.loads(path.read_text()))
+        return records
+
+    # -- temporaries -----------------------------------------------------------------------
+
+    def temporaries(self) -> List[Path]:
+        """Temporary directories of runs being written, or left by writers that died."""
+        return sorted(entry for entry in (self.path / _TMP).iterdir() if entry.is_dir())
+
+    def temporary_writer(self, path: Path) -> Optional[tuple]:
+        """``(key, host, pid)`` of a temporary run directory, or None for other entries."""
+        name = path.name
+        try:
+            key, rest = name.split(".", 1)
+            host, pid, _token = rest.rsplit(".", 2)
+            return key, host, int(pid)
+        except ValueError:
+            return None
+
+    def remove_stale_temporaries(self, max_age_seconds: float = 2 * 86400.0) -> List[Path]:
+        """Deletes the temporary directories whose writer is gone: on this host, those whose
+        process no longer exists; from other hosts (whose processes cannot be checked), those
+        untouched for ``max_age_seconds``. Returns the directories removed."""
+        removed = []
+        host = platform.node()
+        for path in self.temporaries():
+            writer = self.temporary_writer(path)
+            try:
+                age = time.time() - path.stat().st_mtime
+            except FileNotFoundError:
+                continue
+            if writer is not None and writer[1] == host:
+                stale = not _process_alive(writer[2])
+            else:
+                stale = age > max_age_seconds
+            if stale:
+                shutil.rmtree(path, ignore_errors=True)
+                removed.append(path)
+        return removed
+
+    # -- the table -------------------------------------------------------------------------
+
+    def table(self, specs: Optional[Iterable[RunSpec]] = None) -> "RunTable":
+        """One row per stored run (see :func:`run_row`): all runs in key order, or the stored
+        ones among ``specs`` in their order (runs not stored are left out)."""
+        if specs is None:
+            runs: Iterable[StoredRun] = iter(self)
+        else:
+            runs = (self.load_run(spec) for spec in _unique(specs) if self.has(spec))
+        return RunTable([run_row(run) for run in runs])
+
+    def to_csv(self, path: Union[str, os.PathLike], specs: Optional[Iterable[RunSpec]] = None) -> Path:
+        return self.table(specs).to_csv(path)
+
+
+def _unique(specs: Iterable[RunSpec]) -> List[RunSpec]:
+    seen, out = set(), []
+    for spec in specs:
+        if spec not in seen:
+            seen.add(spec)
+            out.append(spec)
+    return out
+
+
+# -- tidy table --------------------------------------------------------------------------------
+
+
+def _pair_suffix(i: int, j: int, s: int) -> str:
+    return f"{i + 1}{j + 1}" if s < 10 else f"{i + 1}_{j + 1}"
+
+
+def _flatten_into(row: Dict[str, Any], name: str, value: Any, s: int) -> None:
+    """Per-species lists become ``name_1 … name_s``, s×s matrices ``name_11, name_12, …``; other
+    lists are left out of the table (they live in result.json). Columns already in the row win."""
+    if isinstance(value, list):
+        if len(value) == s and all(isinstance(v, (int, float)) or v is None for v in value):
+            for i, v in enumerate(value):
+                row.setdefault(f"{name}_{i + 1}", v)
+        elif len(value) == s and all(isinstance(r, list) and len(r) == s for r in value):
+            for i in range(s):
+                for j in range(s):
+                    row.setdefault(f"{name}_{_pair_suffix(i, j, s)}", _scalar(value[i][j]))
+    elif value is None or isinstance(value, (bool, int, float, str)):
+        row.setdefault(name, value)
+
+
+#: Result fields the table always has: scalars, then per-species lists (``name_i``), each with
+#: its standard error (``T_star_err``, ``gamma_1_err`` …), empty where a method gives none.
+SCALAR_RESULTS = ("T_star", "T_ratio")
+SPECIES_RESULTS = ("gamma", "kurtosis", "temperatures")
+_SKIPPED_RESULT_FIELDS = {"system", "parameters", "seed", "method", "version", "outputs", "host", "wall_seconds"}
+
+
+def run_row(run: StoredRun) -> Dict[str, Any]:
+    """The table row of one run.
+
+    Columns: ``key, method, version, seed``; the system — ``dim, phi, species``, ``mass_i,
+    diameter_i, fraction_i`` (species numbered from 1), for s = 2 ``mass_ratio`` = m1/m2 and
+    ``diameter_ratio`` = σ1/σ2, the upper triangles ``alpha_ij, delta_ij`` and the contact values
+    ``chi_ij`` the run used (the system's, built-in or user-given); the parameters by name
+    (``particles``, ``collisions_per_particle``, …); the results ``T_star, T_star_err, gamma_i,
+    gamma_i_err, T_ratio, T_ratio_err, kurtosis_i, kurtosis_i_err, temperatures_i,
+    temperatures_i_err`` (T_i/(m̄Δ²/2)), empty where the method gives none (theory has no
+    errors); ``collisions`` (collisions a simulation did); ``wall_seconds`` (the whole execution,
+    measured by the sweep); then every other scalar, per-species or s×s field of the result by
+    name (``converged``, ``residual``, ``compressibility_factor``, ``chi_measured_ij`` …).
+    """
+    spec, result = run.spec, run.result
+    system = spec.to_system()
+    s = system.species
+    row: Dict[str, Any] = {"key": run.key, "method": spec.method, "version": run.metadata.get("version"), "seed": spec.seed}
+    row.update(dim=system.dim, phi=system.phi, species=s)
+    for name, values in (("mass", system.masses), ("diameter", system.diameters), ("fraction", system.fractions)):
+        for i, value in enumerate(values):
+            row[f"{name}_{i + 1}"] = float(value)
+    if s == 2:
+        row["mass_ratio"] = float(system.masses[0] / system.masses[1])
+        row["diameter_ratio"] = float(system.diameters[0] / system.diameters[1])
+    for name, matrix in (("alpha", system.alpha), ("delta", system.delta), ("chi", system.chi)):
+        for i in range(s):
+            for j in range(i, s):
+                row[f"{name}_{_pair_suffix(i, j, s)}"] = float(matrix[i, j])
+    for name, value in sorted(spec.parameters.items()):
+        _flatten_into(row, name, value, s)
+    for name in ("T_star", "gamma", "T_ratio", "kurtosis", "temperatures"):
+        if name in SCALAR_RESULTS:
+            row[name] = _scalar(result.get(name))
+            row[f"{name}_err"] = _scalar(result.get(f"{name}_err"))
+            continue
+        for suffix in ("", "_err"):
+            values = result.get(name + suffix)
+            if not (isinstance(values, list) and len(values) == s):
+                values = [None] * s
+            for i, value in enumerate(values):
+                row[f"{name}_{i + 1}{suffix}"] = _scalar(value)
+    row["collisions"] = _scalar(result.get("collisions"))
+    row["wall_seconds"] = run.metadata.get("wall_seconds")
+    covered = set(SCALAR_RESULTS) | set(SPECIES_RESULTS) | {"collisions"}
+    covered |= {f"{name}_err" for name in covered}
+    for name in sorted(set(result) - covered - _SKIPPED_RESULT_FIELDS):
+        _flatten_into(row, name, result[name], s)
+    return row
+
+
+def _scalar(value: Any) -> Any:
+    return value if value is None or isinstance(value, (bool, int, float, str)) else None
+
+
+class RunTable:
+    """A tidy table: one row (a dict) per run, ``columns`` the union of the rows' columns in
+    first-seen order (a run without a column has None there).
+
+    ``table[i]`` is a row, ``table["T_star"]`` a column as a numpy array (float with NaN for
+    missing numbers, object for text), ``table.where(method="dsmc")`` the matching rows.
+    """
+
+    def __init__(self, rows: Sequence[Mapping[str, Any]]):
+        columns: Dict[str, None] = {}
+        for row in rows:
+            for name in row:
+                columns.setdefault(name, None)
+        self.columns: List[str] = list(columns)
+        self.rows: List[Dict[str, Any]] = [{name: row.get(name) for name in self.columns} for row in rows]
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def __iter__(self) -> Iterator[Dict[str, Any]]:
+        return iter(self.rows)
+
+    def __getitem__(self, item: Union[int, str]):
+        if isinstance(item, str):
+            return self.column(item)
+        return self.rows[item]
+
+    def __repr__(self) -> str:
+        return f"RunTable({len(self.rows)} rows × {len(self.columns)} columns)"
+
+    def column(self, name: str) -> np.ndarray:
+        if name not in self.columns:
+            raise KeyError(f"no column {name!r} (columns: {', '.join(self.columns)})")
+        values = [row[name] for row in self.rows]
+        if all(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in values):
+            return np.array([np.nan if v is None else float(v) for v in values], dtype=float)
+        return np.array(values, dtype=object)
+
+    def where(self, **criteria) -> "RunTable":
+        """Rows whose columns equal the given values, e.g. ``where(method="dsmc", dim=2)``."""
+        return RunTable([row for row in self.rows if all(row.get(k) == v for k, v in criteria.items())])
+
+    def to_csv(self, path: Union[str, os.PathLike]) -> Path:
+        """Writes the table as CSV (header row of column names; empty cells for missing values;
+        floats in full precision) and returns the path. Written to a temporary file, then renamed."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        with open(temporary, "w", newline="", encoding="utf-8") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(self.columns)
+            for row in self.rows:
+                writer.writerow(["" if row[name] is None else _csv_cell(row[name]) for name in self.columns])
+        os.replace(temporary, path)
+        return path
+
+    def to_parquet(self, path: Union[str, os.PathLike]) -> Path:
+        """Writes the table as Parquet; requires pyarrow (``pip install pyarrow``)."""
+        if not parquet_available():
+            raise RuntimeError("writing Parquet needs pyarrow, which is not installed (pip install pyarrow)")
+        import pyarrow
+        import pyarrow.parquet
+
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        table = pyarrow.Table.from_pylist(self.rows)
+        temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        pyarrow.parquet.write_table(table, temporary)
+        os.replace(temporary, path)
+        return path
+
+    def export(self, stem: Union[str, os.PathLike]) -> List[Path]:
+        """Writes ``STEM.csv``, and ``STEM.parquet`` when pyarrow is installed; returns the paths."""
+        stem = Path(stem)
+        written = [self.to_csv(stem.with_name(stem.name + ".csv"))]
+        if parquet_available():
+            written.append(self.to_parquet(stem.with_name(stem.name + ".parquet")))
+        return written
+
+
+def _csv_cell(value: Any) -> str:
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def parquet_available() -> bool:
+    try:
+        import pyarrow.parquet  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def read_csv(path: Union[str, os.PathLike]) -> RunTable:
+    """Reads a table written by :meth:`RunTable.to_csv`: numbers back to int/float, ``True``/``False``
+    to bool, empty cells to None, anything else kept as text."""
+    with open(path, newline="", encoding="utf-8") as handle:
+        rows = list(csv.DictReader(handle))
+    return RunTable([{name: _parse_cell(value) for name, value in row.items()} for row in rows])
+
+
+def _parse_cell(text: str) -> Any:
+    if text == "":
+        return None
+    if text in ("True", "False"):
+        return text == "True"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text

@@ -1,0 +1,693 @@
+"""Sweeps: many runs (theory, DSMC, MD), on the local cores, a Dask scheduler or a Slurm cluster,
+kept in a :class:`~deltamix.store.ResultsStore` so that nothing completed is lost or redone.
+
+A sweep is a list of :class:`~deltamix.store.RunSpec`. :func:`run_sweep` skips every spec the
+store already holds and submits the rest through a :class:`concurrent.futures.Executor`:
+
+* none given: :class:`LocalProcessExecutor`, one process per core on this machine (no server);
+* ``executor_for(scheduler="tcp://host:8786")``: an existing Dask distributed scheduler;
+* ``executor_for(slurm={...})``: a dask-jobqueue ``SLURMCluster`` started for the sweep.
+
+Who writes: each **worker** writes its own run into the store — large outputs first, into a
+temporary directory inside the store, then ``result.json`` and ``metadata.json``, then one
+atomic rename to the run's key — and sends back only a few bytes of status. So a run is stored
+the moment it completes, whatever happens to the driver afterwards, and large outputs never
+travel through the scheduler. The store must therefore be on a filesystem every worker sees
+(always true locally; on a cluster, a shared filesystem — the driver checks, and reports a run
+it cannot see as failed). Failures are recorded by the driver (which also sees the failures that
+kill a worker), in ``_failures/``, and never block a retry: the next sweep runs them again.
+
+Interrupts: Ctrl-C cancels the pending runs, stops the local workers and raises
+:class:`SweepInterrupted` (a KeyboardInterrupt) carrying the :class:`SweepReport`; a killed
+worker or a lost node makes Dask reschedule its run; a local worker that dies makes the local
+executor restart (a run that was in flight during ``max_crashes`` deaths is recorded failed).
+Rerunning the same sweep resumes it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import inspect
+import math
+import multiprocessing
+import os
+import platform
+import re
+import sys
+import time
+import traceback
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Dict, Iterable, List, Mapping, Optional, TextIO, Union
+
+from .store import (
+    LARGE_OUTPUTS_FILE,
+    LARGE_VALUE_SIZE,
+    METHODS,
+    OUTPUT_FILE_OPTIONS,
+    SERIES_FILE,
+    ResultsStore,
+    RunSpec,
+    RunTable,
+    SpecError,
+    StoredRun,
+    _jsonable,
+    read_csv,
+    write_json,
+)
+
+__all__ = [
+    "METHODS",
+    "RunSpec",
+    "SpecError",
+    "ResultsStore",
+    "StoredRun",
+    "RunTable",
+    "read_csv",
+    "execute",
+    "run_sweep",
+    "SweepReport",
+    "FailedRun",
+    "SweepInterrupted",
+    "LocalProcessExecutor",
+    "DaskExecutor",
+    "executor_for",
+    "slurm_cluster",
+    "SLURM_DEFAULTS",
+    "add_executor_arguments",
+    "executor_options",
+    "executor_from_arguments",
+]
+
+
+# -- one run -------------------------------------------------------------------------------------
+
+
+def _leaf_count(value: Any) -> int:
+    if isinstance(value, list):
+        return sum(_leaf_count(item) for item in value)
+    if isinstance(value, dict):
+        return sum(_leaf_count(item) for item in value.values())
+    return 1
+
+
+def execute(spec: Union[RunSpec, Mapping[str, Any]], run_dir: Optional[Union[str, os.PathLike]] = None) -> dict:
+    """Runs one spec in this process and returns its small, JSON-able result dict.
+
+    * ``"theory"``: ``deltamix.theory.steady_state(system, **parameters).to_dict()``.
+    * ``"dsmc"`` / ``"md"``: ``deltamix.<method>.run(system, particles, collisions_per_particle,
+      seed=seed, **options)``, a :class:`deltamix.results.SimulationResult`; the dict is its
+      ``to_dict(include_series=False)`` without the values of more than
+      :data:`~deltamix.store.LARGE_VALUE_SIZE` numbers (g_ij, histograms…). An interrupted
+      simulation raises RuntimeError: a partial run is never passed off as a complete one.
+
+    With ``run_dir`` (an existing directory; in a sweep, the run's temporary directory in the
+    store), the large outputs are written there: ``series.json`` (the time series,
+    ``TimeSeries.to_dict()``), ``large_outputs.json`` (the large values, by name) and the files
+    of the output-file options (MD ``snapshots``, ``checkpoint``: bare names, resolved inside
+    ``run_dir``); the dict's ``outputs`` maps each output to its file name. Without ``run_dir``
+    only the small dict is returned and output-file options are refused.
+    """
+    if not isinstance(spec, RunSpec):
+        spec = RunSpec.from_dict(spec)
+    run_dir = None if run_dir is None else Path(run_dir)
+    system = spec.to_system()
+    options = dict(spec.parameters)
+
+    if spec.method == "theory":
+        from . import theory
+
+        return _jsonable(theory.steady_state(system, **options).to_dict())
+
+    if spec.method == "dsmc":
+        from . import dsmc as engine
+    else:
+        from . import md as engine
+    particles = options.pop("particles")
+    collisions_per_particle = options.pop("collisions_per_particle")
+    outputs: Dict[str, str] = {}
+    for option in OUTPUT_FILE_OPTIONS[spec.method]:
+        name = options.get(option)
+        if name is None:
+            continue
+        if run_dir is None:
+            raise SpecError(f"parameters.{option}", "names an output file, which needs a run directory (run_dir)")
+        options[option] = str(run_dir / name)
+        outputs[option] = name
+    accepted = inspect.signature(engine.run).parameters
+    if "progress" in accepted and "progress" not in options:
+        options["progress"] = False  # one bar per sweep, not one per run on every worker's stderr
+
+    result = engine.run(system, particles, collisions_per_particle, seed=spec.seed, **options)
+    if result.interrupted:
+        raise RuntimeError(f"the {spec.method} run was interrupted after {result.collisions} collisions; not stored")
+    data = _jsonable(result.to_dict(include_series=False))
+    large = {name: value for name, value in data.items() if _leaf_count(value) > LARGE_VALUE_SIZE
+             and name not in ("system", "parameters")}
+    for name in large:
+        del data[name]
+    if run_dir is not None:
+        write_json(run_dir / SERIES_FILE, result.series.to_dict())
+        outputs["series"] = SERIES_FILE
+        if large:
+            write_json(run_dir / LARGE_OUTPUTS_FILE, large)
+            outputs.update({name: LARGE_OUTPUTS_FILE for name in large})
+        outputs = {name: file for name, file in outputs.items() if (run_dir / file).exists()}
+    data["outputs"] = outputs
+    return data
+
+
+def _execute_into_store(spec: RunSpec, store_path: str) -> dict:
+    """The task a worker runs: executes ``spec`` and stores it atomically. Returns a status
+    dict (``status`` = "stored", "already_stored", "duplicate" or "failed"); only KeyboardInterrupt
+    and the like escape."""
+    host = platform.node()
+    key = spec.key()
+    try:
+        store = ResultsStore(store_path, create=False)
+        if store.has(spec):  # stored meanwhile (a rescheduled task, another sweep)
+            return {"status": "already_stored", "key": key, "host": host}
+        started = time.perf_counter()
+        with store.writing(spec) as pending:
+            stored = pending.commit(execute(spec, pending.path))
+        return {"status": "stored" if stored else "duplicate", "key": key, "host": host,
+                "wall_seconds": time.perf_counter() - started}
+    except Exception as error:  # reported by the driver, with the worker's traceback
+        return {"status": "failed", "key": key, "host": host, "error": _one_line(error),
+                "traceback": traceback.format_exc()}
+
+
+def _one_line(error: BaseException) -> str:
+    text = " ".join(str(error).split())
+    return f"{type(error).__name__}: {text}" if text else type(error).__name__
+
+
+# -- the report ----------------------------------------------------------------------------------
+
+
+@dataclass
+class FailedRun:
+    """A run that failed: its spec, key, one-line error, traceback and the host it ran on."""
+
+    spec: RunSpec
+    key: str
+    error: str
+    traceback: str = ""
+    host: Optional[str] = None
+
+
+@dataclass
+class SweepReport:
+    """What a sweep did.
+
+    ``total`` distinct specs; ``already_stored`` of them were skipped; ``stored`` the specs
+    stored by this sweep; ``failed`` the :class:`FailedRun` s; ``not_run`` the specs left when
+    the sweep was interrupted; ``duplicates`` runs that another writer stored first (the copy was
+    discarded); ``restarts`` of the local executor after a worker died; ``removed_temporaries``
+    directories left by dead writers and deleted; ``wall_seconds`` of the sweep.
+    """
+
+    total: int
+    already_stored: int = 0
+    stored: List[RunSpec] = field(default_factory=list)
+    failed: List[FailedRun] = field(default_factory=list)
+    not_run: List[RunSpec] = field(default_factory=list)
+    duplicates: int = 0
+    restarts: int = 0
+    removed_temporaries: int = 0
+    interrupted: bool = False
+    wall_seconds: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        """True when every spec is now stored."""
+        return not self.failed and not self.interrupted and not self.not_run
+
+    def summary(self) -> str:
+        parts = [f"{self.total} runs: {self.already_stored} already stored, {len(self.stored)} stored now"]
+        if self.failed:
+            parts.append(f"{len(self.failed)} failed")
+        if self.not_run:
+            parts.append(f"{len(self.not_run)} not run")
+        if self.duplicates:
+            parts.append(f"{self.duplicates} computed twice (copy discarded)")
+        if self.restarts:
+            parts.append(f"{self.restarts} local worker restarts")
+        text = ", ".join(parts) + f" in {_clock(self.wall_seconds)}"
+        return text + (" (interrupted)" if self.interrupted else "")
+
+    def __str__(self) -> str:
+        return self.summary()
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`run_sweep`; ``report`` says what was stored and what was not run."""
+
+    def __init__(self, report: SweepReport):
+        super().__init__(report.summary())
+        self.report = report
+
+
+# -- progress ------------------------------------------------------------------------------------
+
+
+def _clock(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "--:--"
+    seconds = int(round(seconds))
+    hours, rest = divmod(seconds, 3600)
+    return f"{hours}:{rest // 60:02d}:{rest % 60:02d}" if hours else f"{rest // 60:02d}:{rest % 60:02d}"
+
+
+class _Progress:
+    """A bar over runs on a text stream: redrawn in place on a terminal, one line per finished
+    run otherwise (logs). ETA = elapsed × remaining / finished, over the runs of this sweep."""
+
+    width = 24
+
+    def __init__(self, total: int, stream: Optional[TextIO]):
+        self.total = total
+        self.stream = stream
+        self.terminal = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
+        self.start = time.monotonic()
+        self.stored = self.failed = 0
+        self._last_draw = 0.0
+
+    def line(self) -> str:
+        finished = self.stored + self.failed
+        elapsed = time.monotonic() - self.start
+        eta = elapsed * (self.total - finished) / finished if finished else float("nan")
+        filled = int(self.width * finished / self.total) if self.total else self.width
+        bar = "#" * filled + "." * (self.width - filled)
+        failed = f", {self.failed} failed" if self.failed else ""
+        return (f"sweep [{bar}] {finished}/{self.total} runs ({self.stored} stored{failed})"
+                f"  elapsed {_clock(elapsed)}  ETA {_clock(eta)}")
+
+    def advance(self, *, stored: int = 0, failed: int = 0) -> None:
+        self.stored += stored
+        self.failed += failed
+        if self.stream is None:
+            return
+        if self.terminal:
+            self.draw(force=True)
+        else:
+            print(self.line(), file=self.stream, flush=True)
+
+    def draw(self, force: bool = False) -> None:
+        if self.stream is None or not self.terminal:
+            return
+        now = time.monotonic()
+        if force or now - self._last_draw >= 1.0:
+            self._last_draw = now
+            self.stream.write("\r\x1b[2K" + self.line())
+            self.stream.flush()
+
+    def message(self, text: str) -> None:
+        if self.stream is None:
+            return
+        if self.terminal:
+            self.stream.write("\r\x1b[2K")
+        print(text, file=self.stream, flush=True)
+        self.draw(force=True)
+
+    def close(self, summary: str) -> None:
+        if self.stream is None:
+            return
+        if self.terminal:
+            self.stream.write("\r\x1b[2K" + self.line() + "\n")
+        print(f"sweep: {summary}", file=self.stream, flush=True)
+
+
+# -- the sweep -----------------------------------------------------------------------------------
+
+
+def run_sweep(
+    specs: Iterable[RunSpec],
+    store: Union[ResultsStore, str, os.PathLike],
+    executor: Optional[concurrent.futures.Executor] = None,
+    progress: Union[bool, TextIO] = True,
+    *,
+    workers: Optional[int] = None,
+    max_crashes: int = 3,
+) -> SweepReport:
+    """Runs every spec not yet in ``store`` and stores it; returns a :class:`SweepReport`.
+
+    ``executor``: any :class:`concurrent.futures.Executor` (see :func:`executor_for`); None =
+    a :class:`LocalProcessExecutor` of ``workers`` processes (default: all cores), shut down at
+    the end. An executor passed in is left running. ``progress``: True = a bar on stderr,
+    False = silent, or a text stream. Duplicate specs run once. A failed run is reported (bar
+    line and ``report.failed``) and recorded in the store; the others go on. Ctrl-C raises
+    :class:`SweepInterrupted` with the report after cancelling what had not started.
+    ``max_crashes``: how many local worker deaths a run may be in flight for before it is
+    recorded as failed (with Dask, the scheduler's own ``allowed-failures`` applies).
+    """
+    started = time.monotonic()
+    store = store if isinstance(store, ResultsStore) else ResultsStore(store)
+    unique: Dict[RunSpec, None] = {}
+    for spec in specs:
+        if not isinstance(spec, RunSpec):
+            raise TypeError(f"run_sweep: specs must be RunSpec, got {type(spec).__name__}")
+        unique.setdefault(spec, None)
+    report = SweepReport(total=len(unique))
+    report.removed_temporaries += len(store.remove_stale_temporaries())
+    todo = [spec for spec in unique if not store.has(spec)]
+    report.already_stored = report.total - len(todo)
+    stream = sys.stderr if progress is True else (progress or None)
+    bar = _Progress(len(todo), stream)
+    if not todo:
+        report.wall_seconds = time.monotonic() - started
+        bar.close(report.summary())
+        return report
+
+    owned = executor is None
+    if owned:
+        executor = LocalProcessExecutor(workers)
+    crashes: Dict[str, int] = {}
+    futures: Dict[concurrent.futures.Future, RunSpec] = {}
+
+    def submit(spec: RunSpec) -> None:
+        futures[executor.submit(_execute_into_store, spec, str(store.path))] = spec
+
+    def fail(spec: RunSpec, error: str, trace: str, host: Optional[str]) -> None:
+        store.record_failure(spec, error, trace, host=host)
+        report.failed.append(FailedRun(spec, spec.key(), error, trace, host))
+        bar.advance(failed=1)
+        bar.message(f"sweep: run {spec.key()} failed on {host or 'a worker'}: {error}\n"
+                    f"       spec: {spec.describe()}")
+
+    def finish(future: concurrent.futures.Future, spec: RunSpec) -> None:
+        if future.cancelled():
+            fail(spec, "CancelledError: the task was cancelled by the executor", "", None)
+            return
+        error = future.exception()
+        if error is not None:
+            trace = "".join(traceback.format_exception(type(error), error, error.__traceback__))
+            fail(spec, _one_line(error), trace, None)
+            return
+        outcome = future.result()
+        status = outcome["status"]
+        if status == "failed":
+            fail(spec, outcome["error"], outcome["traceback"], outcome.get("host"))
+        elif not store.has(spec):
+            fail(spec, f"the worker on {outcome.get('host')} stored the run, but it is not in {store.path} as seen "
+                       "from here: the store must be on a filesystem shared by the driver and every worker",
+                 "", outcome.get("host"))
+        else:
+            report.duplicates += status == "duplicate"
+            store.clear_failure(spec)
+            report.stored.append(spec)
+            bar.advance(stored=1)
+
+    def recover_from_dead_worker() -> None:
+        """The local pool broke (a worker died): every unfinished run is lost with it. Charge the
+        runs that were executing (their temporary directories name dead processes), restart."""
+        concurrent.futures.wait(list(futures))
+        lost = []
+        for future, spec in list(futures.items()):
+            if future.cancelled() or not isinstance(future.exception(), BrokenProcessPool):
+                finish(future, spec)
+            else:
+                lost.append(spec)
+        futures.clear()
+        in_flight = {writer[0] for writer in map(store.temporary_writer, store.remove_stale_temporaries())
+                     if writer is not None}
+        report.removed_temporaries += len(in_flight)
+        executor.restart()
+        report.restarts += 1
+        bar.message(f"sweep: a local worker process died; restarted the workers, resubmitting {len(lost)} runs")
+        for spec in lost:
+            key = spec.key()
+            if store.has(spec):
+                report.stored.append(spec)
+                bar.advance(stored=1)
+                continue
+            if key in in_flight:
+                crashes[key] = crashes.get(key, 0) + 1
+                if crashes[key] >= max_crashes:
+                    fail(spec, f"WorkerCrash: a worker process died {crashes[key]} times while running this spec "
+                               "(it, or a run beside it, crashed the process)", "", platform.node())
+                    continue
+            submit(spec)
+
+    try:
+        try:
+            for spec in todo:
+                submit(spec)
+            while futures:
+                done, _ = concurrent.futures.wait(list(futures), timeout=1.0,
+                                                  return_when=concurrent.futures.FIRST_COMPLETED)
+                broken = False
+                for future in done:
+                    if (isinstance(executor, LocalProcessExecutor) and not future.cancelled()
+                            and isinstance(future.exception(), BrokenProcessPool)):
+                        broken = True
+                        continue
+                    finish(future, futures.pop(future))
+                if broken:
+                    recover_from_dead_worker()
+                bar.draw()
+        except KeyboardInterrupt:
+            report.interrupted = True
+            for future in futures:
+                future.cancel()
+            if isinstance(executor, LocalProcessExecutor):
+                executor.terminate()
+            for future, spec in futures.items():
+                if future.done() and not future.cancelled() and future.exception() is None:
+                    finish(future, spec)
+                elif store.has(spec):  # stored by its worker while we were stopping
+                    report.stored.append(spec)
+                else:
+                    report.not_run.append(spec)
+            report.removed_temporaries += len(store.remove_stale_temporaries())
+            report.wall_seconds = time.monotonic() - started
+            bar.close(report.summary())
+            raise SweepInterrupted(report) from None
+    finally:
+        if owned:
+            executor.shutdown(wait=not report.interrupted, cancel_futures=report.interrupted)
+    report.removed_temporaries += len(store.remove_stale_temporaries())
+    report.wall_seconds = time.monotonic() - started
+    bar.close(report.summary())
+    return report
+
+
+# -- executors -----------------------------------------------------------------------------------
+
+
+class LocalProcessExecutor(concurrent.futures.Executor):
+    """The embedded default: a :class:`concurrent.futures.ProcessPoolExecutor` of ``workers``
+    processes (default: all cores), started with ``forkserver`` (``spawn`` where that is not
+    available) so that no thread or Rust thread pool of the driver is forked. A script using it
+    must guard its entry point with ``if __name__ == "__main__":``. :func:`run_sweep` restarts it
+    when a worker process dies (:meth:`restart`) and stops it on Ctrl-C (:meth:`terminate`)."""
+
+    def __init__(self, workers: Optional[int] = None):
+        if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+            raise ValueError(f"workers: must be a positive integer, got {workers!r}")
+        self.workers = workers or os.cpu_count() or 1
+        methods = multiprocessing.get_all_start_methods()
+        self._context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+        self._pool = self._new_pool()
+
+    def _new_pool(self) -> concurrent.futures.ProcessPoolExecutor:
+        return concurrent.futures.ProcessPoolExecutor(max_workers=self.workers, mp_context=self._context)
+
+    def submit(self, fn, /, *args, **kwargs):
+        return self._pool.submit(fn, *args, **kwargs)
+
+    def restart(self) -> None:
+        """Replaces a broken pool by a new one."""
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = self._new_pool()
+
+    def terminate(self) -> None:
+        """Cancels the queued calls and kills the worker processes now (runs in flight are lost;
+        their temporary directories are removed by the next sweep)."""
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        if hasattr(self._pool, "terminate_workers"):  # Python ≥ 3.14
+            self._pool.terminate_workers()
+            return
+        # Before 3.14 the pool has no public way to stop a running call: kill its processes.
+        for process in list(getattr(self._pool, "_processes", {}).values()):
+            if process.is_alive():
+                process.terminate()
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
+
+
+class DaskExecutor(concurrent.futures.Executor):
+    """A Dask ``Client``'s executor (``client.get_executor(pure=False)``: every submission is a
+    new task) that owns its client and, when given, the cluster: :meth:`shutdown` closes both.
+    Tasks lost with a worker are rescheduled by the scheduler."""
+
+    def __init__(self, client, cluster=None):
+        self.client = client
+        self.cluster = cluster
+        self._executor = client.get_executor(pure=False)
+
+    def submit(self, fn, /, *args, **kwargs):
+        return self._executor.submit(fn, *args, **kwargs)
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._executor.shutdown(wait=wait and not cancel_futures)
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+#: Defaults of the Slurm options (per job: one Slurm job runs ``cores`` single-threaded workers).
+SLURM_DEFAULTS = {"queue": None, "cores": 1, "memory": "4GB", "walltime": "01:00:00", "jobs": 1}
+
+
+def _need_distributed(what: str):
+    try:
+        import distributed
+    except ImportError:
+        raise ImportError(f"{what} needs dask distributed: pip install 'deltamix[cluster]'") from None
+    return distributed
+
+
+def slurm_cluster(queue: Optional[str] = None, cores: int = 1, memory: str = "4GB", walltime: str = "01:00:00",
+                  **cluster_options):
+    """A dask-jobqueue ``SLURMCluster`` whose every job asks for ``cores`` CPUs
+    (``--cpus-per-task``), ``memory`` (``--mem``) and ``walltime`` (``-t``) in partition
+    ``queue`` (``-p``; None = the cluster's default) and runs ``cores`` single-threaded worker
+    processes — one run per core, as runs are single-threaded. No job is submitted until
+    ``cluster.scale(jobs=…)``. ``cluster_options`` go to ``SLURMCluster`` unchanged (e.g.
+    ``account``, ``job_extra_directives``, ``worker_extra_args``)."""
+    try:
+        from dask_jobqueue import SLURMCluster
+    except ImportError:
+        raise ImportError("--slurm needs dask-jobqueue: pip install 'deltamix[cluster]'") from None
+    options = dict(queue=queue, cores=cores, processes=cores, memory=memory, walltime=walltime, job_name="deltamix")
+    options.update(cluster_options)
+    return SLURMCluster(**options)
+
+
+def executor_for(scheduler: Optional[str] = None, slurm: Optional[Mapping[str, Any]] = None,
+                 workers: Optional[int] = None) -> concurrent.futures.Executor:
+    """The executor a sweep runs on; use it as a context manager (or call ``shutdown()``).
+
+    * ``scheduler="tcp://host:8786"``: a client of that Dask scheduler (:class:`DaskExecutor`).
+    * ``slurm={"queue", "cores", "memory", "walltime", "jobs", …}``: a :func:`slurm_cluster`
+      scaled to ``jobs`` Slurm jobs, and a client of it; other keys go to ``SLURMCluster``.
+    * neither: a :class:`LocalProcessExecutor` of ``workers`` processes (default: all cores).
+    """
+    if scheduler is not None and slurm is not None:
+        raise ValueError("scheduler and slurm: give one of them, not both")
+    if workers is not None and (scheduler is not None or slurm is not None):
+        raise ValueError("workers: applies to the local executor only (not with a scheduler or Slurm)")
+    if scheduler is not None:
+        distributed = _need_distributed("a Dask scheduler")
+        return DaskExecutor(distributed.Client(scheduler))
+    if slurm is not None:
+        distributed = _need_distributed("Slurm")
+        options = {**SLURM_DEFAULTS, **dict(slurm)}
+        jobs = options.pop("jobs")
+        cluster = slurm_cluster(**options)
+        try:
+            cluster.scale(jobs=jobs)
+            client = distributed.Client(cluster)
+        except BaseException:
+            cluster.close()
+            raise
+        return DaskExecutor(client, cluster)
+    return LocalProcessExecutor(workers)
+
+
+# -- command line --------------------------------------------------------------------------------
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return value
+
+
+def _memory(text: str) -> str:
+    from dask.utils import parse_bytes
+
+    try:
+        value = parse_bytes(text)
+    except (ValueError, TypeError):
+        value = 0
+    if not value or value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a memory size such as 4GB or 500MB, got {text!r}")
+    return text
+
+
+_WALLTIME = re.compile(r"^(\d+-)?\d+(:\d{1,2}){0,2}$")
+
+
+def _walltime(text: str) -> str:
+    if not _WALLTIME.match(text):
+        raise argparse.ArgumentTypeError(
+            f"must be a Slurm time limit (MM, MM:SS, HH:MM:SS, D-HH, D-HH:MM or D-HH:MM:SS), got {text!r}")
+    return text
+
+
+def add_executor_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Adds the options that choose where a sweep runs (read them back with
+    :func:`executor_from_arguments`): ``--workers N``, ``--scheduler ADDRESS``, ``--slurm`` with
+    ``--slurm-queue``, ``--slurm-cores``, ``--slurm-memory``, ``--slurm-walltime``, ``--slurm-jobs``."""
+    group = parser.add_argument_group(
+        "where the runs execute", "default: worker processes on this machine's cores (no server needed)")
+    group.add_argument("--workers", type=_positive_int, metavar="N",
+                       help="number of local worker processes (default: all cores)")
+    group.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on an existing Dask scheduler, e.g. tcp://10.0.0.1:8786")
+    group.add_argument("--slurm", action="store_true", help="run on Slurm jobs started through dask-jobqueue")
+    group.add_argument("--slurm-queue", metavar="PARTITION", help="Slurm partition (default: the cluster's default)")
+    group.add_argument("--slurm-cores", type=_positive_int, metavar="N",
+                       help=f"CPUs per job = runs at a time per job (default {SLURM_DEFAULTS['cores']})")
+    group.add_argument("--slurm-memory", type=_memory, metavar="SIZE",
+                       help=f"memory per job (default {SLURM_DEFAULTS['memory']})")
+    group.add_argument("--slurm-walltime", type=_walltime, metavar="TIME",
+                       help=f"time limit per job (default {SLURM_DEFAULTS['walltime']})")
+    group.add_argument("--slurm-jobs", type=_positive_int, metavar="N",
+                       help=f"number of Slurm jobs (default {SLURM_DEFAULTS['jobs']})")
+    return parser
+
+
+_SLURM_ARGUMENTS = ("queue", "cores", "memory", "walltime", "jobs")
+
+
+def executor_options(args: argparse.Namespace) -> dict:
+    """The keyword arguments of :func:`executor_for` that the parsed options ask for. Raises
+    ValueError (one line naming the option) for contradictory options."""
+    slurm_given = [name for name in _SLURM_ARGUMENTS if getattr(args, f"slurm_{name}", None) is not None]
+    if args.scheduler is not None and args.slurm:
+        raise ValueError("--scheduler and --slurm: give one of them, not both")
+    if slurm_given and not args.slurm:
+        raise ValueError(f"--slurm-{slurm_given[0]}: needs --slurm")
+    if args.workers is not None and (args.scheduler is not None or args.slurm):
+        raise ValueError("--workers: applies to local runs only (not with --scheduler or --slurm)")
+    if args.scheduler is not None:
+        return {"scheduler": args.scheduler}
+    if args.slurm:
+        options = dict(SLURM_DEFAULTS)
+        options.update({name: getattr(args, f"slurm_{name}") for name in slurm_given})
+        return {"slurm": options}
+    return {"workers": args.workers}
+
+
+def executor_from_arguments(args: argparse.Namespace,
+                            parser: Optional[argparse.ArgumentParser] = None) -> concurrent.futures.Executor:
+    """The executor the options of :func:`add_executor_arguments` ask for. With ``parser``, a
+    contradiction is reported by ``parser.error`` (usage and one line on stderr, exit status 2)
+    before anything starts."""
+    try:
+        options = executor_options(args)
+    except ValueError as error:
+        if parser is None:
+            raise
+        parser.error(str(error))
+    return executor_for(**options)
