@@ -334,6 +334,37 @@ def _process_alive(pid: int) -> bool:
     return True
 
 
+def _leaf_count(value: Any) -> int:
+    if isinstance(value, list):
+        return sum(_leaf_count(item) for item in value)
+    if isinstance(value, dict):
+        return sum(_leaf_count(item) for item in value.values())
+    return 1
+
+
+def simulation_record(result, run_dir: Optional[Path] = None, outputs: Optional[Dict[str, str]] = None) -> dict:
+    """The small result dict of a :class:`deltamix.results.SimulationResult`:
+    ``to_dict(include_series=False)`` without the values of more than :data:`LARGE_VALUE_SIZE`
+    numbers. With ``run_dir``, the time series goes to ``series.json`` and those large values to
+    ``large_outputs.json`` there; ``outputs`` (the dict's ``"outputs"``) maps each output to its
+    file (``outputs`` given: further output files already in ``run_dir``, by option name)."""
+    data = _jsonable(result.to_dict(include_series=False))
+    large = {name: value for name, value in data.items()
+             if name not in ("system", "parameters") and _leaf_count(value) > LARGE_VALUE_SIZE}
+    for name in large:
+        del data[name]
+    files = dict(outputs or {})
+    if run_dir is not None:
+        write_json(run_dir / SERIES_FILE, result.series.to_dict())
+        files["series"] = SERIES_FILE
+        if large:
+            write_json(run_dir / LARGE_OUTPUTS_FILE, large)
+            files.update({name: LARGE_OUTPUTS_FILE for name in large})
+        files = {name: file for name, file in files.items() if (run_dir / file).exists()}
+    data["outputs"] = files
+    return data
+
+
 # -- the store -------------------------------------------------------------------------------
 
 
@@ -536,11 +567,13 @@ class ResultsStore:
             if not pending.committed:
                 pending.discard()
 
-    def save(self, spec: RunSpec, result: Mapping[str, Any], *, files: Optional[Mapping[str, Union[str, os.PathLike]]] = None,
+    def save(self, spec: RunSpec, result: Any, *, files: Optional[Mapping[str, Union[str, os.PathLike]]] = None,
              wall_seconds: Optional[float] = None) -> bool:
-        """Stores a result computed elsewhere. ``files`` maps output names in the run directory
-        to existing files, which are copied in. Returns False (and changes nothing) when the
-        run is already stored."""
+        """Stores a result computed elsewhere: a result dict, a theory steady state (anything
+        with ``to_dict()``) or a :class:`deltamix.results.SimulationResult` (its time series and
+        large values go to their files, as in a sweep). ``files`` maps output names in the run
+        directory to existing files, which are copied in. Returns False (and changes nothing)
+        when the run is already stored."""
         if self.has(spec):
             return False
         with self.writing(spec) as pending:
@@ -548,7 +581,13 @@ class ResultsStore:
                 if name != Path(name).name or name in ("spec.json", "result.json", "metadata.json"):
                     raise ValueError(f"files: {name!r} must be a bare file name other than spec/result/metadata.json")
                 shutil.copyfile(source, pending.path / name)
-            return pending.commit(result, wall_seconds=wall_seconds)
+            if hasattr(result, "series") and hasattr(result, "to_dict"):
+                record = simulation_record(result, pending.path)
+            elif hasattr(result, "to_dict"):
+                record = _jsonable(result.to_dict())
+            else:
+                record = _jsonable(dict(result))
+            return pending.commit(record, wall_seconds=wall_seconds)
 
     def remove(self, spec_or_key: Union[RunSpec, str]) -> bool:
         """Deletes a stored run (so that the next sweep recomputes it). True if there was one."""
@@ -652,7 +691,15 @@ class ResultsStore:
             runs: Iterable[StoredRun] = iter(self)
         else:
             runs = (self.load_run(spec) for spec in _unique(specs) if self.has(spec))
-        return RunTable([run_row(run) for run in runs])
+        groups: Dict[str, int] = {}
+        rows = [run_row(run, groups) for run in runs]
+        columns: Dict[str, int] = {}
+        for row in rows:
+            for name in row:
+                columns.setdefault(name, len(columns))
+        # Columns by group (identity, system, parameters, results, other), then first seen:
+        # the same schema whatever the order of the runs.
+        return RunTable(rows, sorted(columns, key=lambda name: (groups[name], columns[name])))
 
     def to_csv(self, path: Union[str, os.PathLike], specs: Optional[Iterable[RunSpec]] = None) -> Path:
         return self.table(specs).to_csv(path)
@@ -675,15 +722,17 @@ def _pair_suffix(i: int, j: int, s: int) -> str:
 
 
 def _flatten_into(row: Dict[str, Any], name: str, value: Any, s: int) -> None:
-    """Per-species lists become ``name_1 … name_s``, s×s matrices ``name_11, name_12, …``; other
+    """Per-species lists become ``name_1 … name_s``, s×s matrices ``name_11, name_12, …`` (the
+    upper triangle when symmetric); other
     lists are left out of the table (they live in result.json). Columns already in the row win."""
     if isinstance(value, list):
         if len(value) == s and all(isinstance(v, (int, float)) or v is None for v in value):
             for i, v in enumerate(value):
                 row.setdefault(f"{name}_{i + 1}", v)
         elif len(value) == s and all(isinstance(r, list) and len(r) == s for r in value):
+            symmetric = all(value[i][j] == value[j][i] for i in range(s) for j in range(i))
             for i in range(s):
-                for j in range(s):
+                for j in range(i if symmetric else 0, s):
                     row.setdefault(f"{name}_{_pair_suffix(i, j, s)}", _scalar(value[i][j]))
     elif value is None or isinstance(value, (bool, int, float, str)):
         row.setdefault(name, value)
@@ -696,19 +745,23 @@ SPECIES_RESULTS = ("gamma", "kurtosis", "temperatures")
 _SKIPPED_RESULT_FIELDS = {"system", "parameters", "seed", "method", "version", "outputs", "host", "wall_seconds"}
 
 
-def run_row(run: StoredRun) -> Dict[str, Any]:
+def run_row(run: StoredRun, groups: Optional[Dict[str, int]] = None) -> Dict[str, Any]:
     """The table row of one run.
 
     Columns: ``key, method, version, seed``; the system — ``dim, phi, species``, ``mass_i,
     diameter_i, fraction_i`` (species numbered from 1), for s = 2 ``mass_ratio`` = m1/m2 and
     ``diameter_ratio`` = σ1/σ2, the upper triangles ``alpha_ij, delta_ij`` and the contact values
-    ``chi_ij`` the run used (the system's, built-in or user-given); the parameters by name
-    (``particles``, ``collisions_per_particle``, …); the results ``T_star, T_star_err, gamma_i,
+    ``chi_ij`` the run used (the system's, built-in or user-given); the parameters:
+    ``particles``, ``collisions_per_particle`` (empty for theory), then the others by name; the results ``T_star, T_star_err, gamma_i,
     gamma_i_err, T_ratio, T_ratio_err, kurtosis_i, kurtosis_i_err, temperatures_i,
     temperatures_i_err`` (T_i/(m̄Δ²/2)), empty where the method gives none (theory has no
-    errors); ``collisions`` (collisions a simulation did); ``wall_seconds`` (the whole execution,
-    measured by the sweep); then every other scalar, per-species or s×s field of the result by
-    name (``converged``, ``residual``, ``compressibility_factor``, ``chi_measured_ij`` …).
+    errors); ``collisions`` (collisions a simulation did); ``wall_seconds`` (a simulation's own,
+    measured by its engine; for theory the execution's, measured by the sweep); then every
+    other scalar, per-species or s×s field of the result by name (``converged``, ``residual``,
+    ``scaled_T``, ``compressibility_factor``, ``chi_measured_ij`` …).
+
+    ``groups`` (optional) receives the group of every column: 0 identity and system, 1
+    parameters, 2 results, 3 other fields.
     """
     spec, result = run.spec, run.result
     system = spec.to_system()
@@ -725,8 +778,12 @@ def run_row(run: StoredRun) -> Dict[str, Any]:
         for i in range(s):
             for j in range(i, s):
                 row[f"{name}_{_pair_suffix(i, j, s)}"] = float(matrix[i, j])
+    _mark(row, groups, 0)
+    row["particles"] = spec.parameters.get("particles")
+    row["collisions_per_particle"] = spec.parameters.get("collisions_per_particle")
     for name, value in sorted(spec.parameters.items()):
         _flatten_into(row, name, value, s)
+    _mark(row, groups, 1)
     for name in ("T_star", "gamma", "T_ratio", "kurtosis", "temperatures"):
         if name in SCALAR_RESULTS:
             row[name] = _scalar(result.get(name))
@@ -739,12 +796,22 @@ def run_row(run: StoredRun) -> Dict[str, Any]:
             for i, value in enumerate(values):
                 row[f"{name}_{i + 1}{suffix}"] = _scalar(value)
     row["collisions"] = _scalar(result.get("collisions"))
-    row["wall_seconds"] = run.metadata.get("wall_seconds")
+    wall = result.get("wall_seconds")
+    row["wall_seconds"] = wall if isinstance(wall, (int, float)) else run.metadata.get("wall_seconds")
+    _mark(row, groups, 2)
     covered = set(SCALAR_RESULTS) | set(SPECIES_RESULTS) | {"collisions"}
     covered |= {f"{name}_err" for name in covered}
     for name in sorted(set(result) - covered - _SKIPPED_RESULT_FIELDS):
         _flatten_into(row, name, result[name], s)
+    _mark(row, groups, 3)
     return row
+
+
+def _mark(row: Dict[str, Any], groups: Optional[Dict[str, int]], group: int) -> None:
+    """Assigns ``group`` to the columns of ``row`` that have none yet."""
+    if groups is not None:
+        for name in row:
+            groups.setdefault(name, group)
 
 
 def _scalar(value: Any) -> Any:
@@ -752,18 +819,20 @@ def _scalar(value: Any) -> Any:
 
 
 class RunTable:
-    """A tidy table: one row (a dict) per run, ``columns`` the union of the rows' columns in
-    first-seen order (a run without a column has None there).
+    """A tidy table: one row (a dict) per run, ``columns`` the union of the rows' columns (in
+    the order given, else first seen); a run without a column has None there.
 
     ``table[i]`` is a row, ``table["T_star"]`` a column as a numpy array (float with NaN for
     missing numbers, object for text), ``table.where(method="dsmc")`` the matching rows.
     """
 
-    def __init__(self, rows: Sequence[Mapping[str, Any]]):
-        columns: Dict[str, None] = {}
-        for row in rows:
-            for name in row:
-                columns.setdefault(name, None)
+    def __init__(self, rows: Sequence[Mapping[str, Any]], columns: Optional[Sequence[str]] = None):
+        if columns is None:
+            seen: Dict[str, None] = {}
+            for row in rows:
+                for name in row:
+                    seen.setdefault(name, None)
+            columns = list(seen)
         self.columns: List[str] = list(columns)
         self.rows: List[Dict[str, Any]] = [{name: row.get(name) for name in self.columns} for row in rows]
 
@@ -791,7 +860,7 @@ class RunTable:
 
     def where(self, **criteria) -> "RunTable":
         """Rows whose columns equal the given values, e.g. ``where(method="dsmc", dim=2)``."""
-        return RunTable([row for row in self.rows if all(row.get(k) == v for k, v in criteria.items())])
+        return RunTable([row for row in self.rows if all(row.get(k) == v for k, v in criteria.items())], self.columns)
 
     def to_csv(self, path: Union[str, os.PathLike]) -> Path:
         """Writes the table as CSV (header row of column names; empty cells for missing values;

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures
+import importlib
 import inspect
 import math
 import multiprocessing
@@ -43,11 +44,8 @@ from pathlib import Path
 from typing import Any, Dict, Iterable, List, Mapping, Optional, TextIO, Union
 
 from .store import (
-    LARGE_OUTPUTS_FILE,
-    LARGE_VALUE_SIZE,
     METHODS,
     OUTPUT_FILE_OPTIONS,
-    SERIES_FILE,
     ResultsStore,
     RunSpec,
     RunTable,
@@ -55,7 +53,7 @@ from .store import (
     StoredRun,
     _jsonable,
     read_csv,
-    write_json,
+    simulation_record,
 )
 
 __all__ = [
@@ -85,14 +83,6 @@ __all__ = [
 # -- one run -------------------------------------------------------------------------------------
 
 
-def _leaf_count(value: Any) -> int:
-    if isinstance(value, list):
-        return sum(_leaf_count(item) for item in value)
-    if isinstance(value, dict):
-        return sum(_leaf_count(item) for item in value.values())
-    return 1
-
-
 def execute(spec: Union[RunSpec, Mapping[str, Any]], run_dir: Optional[Union[str, os.PathLike]] = None) -> dict:
     """Runs one spec in this process and returns its small, JSON-able result dict.
 
@@ -117,14 +107,9 @@ def execute(spec: Union[RunSpec, Mapping[str, Any]], run_dir: Optional[Union[str
     options = dict(spec.parameters)
 
     if spec.method == "theory":
-        from . import theory
+        return _jsonable(_method_module("theory").steady_state(system, **options).to_dict())
 
-        return _jsonable(theory.steady_state(system, **options).to_dict())
-
-    if spec.method == "dsmc":
-        from . import dsmc as engine
-    else:
-        from . import md as engine
+    engine = _method_module(spec.method)
     particles = options.pop("particles")
     collisions_per_particle = options.pop("collisions_per_particle")
     outputs: Dict[str, str] = {}
@@ -143,20 +128,12 @@ def execute(spec: Union[RunSpec, Mapping[str, Any]], run_dir: Optional[Union[str
     result = engine.run(system, particles, collisions_per_particle, seed=spec.seed, **options)
     if result.interrupted:
         raise RuntimeError(f"the {spec.method} run was interrupted after {result.collisions} collisions; not stored")
-    data = _jsonable(result.to_dict(include_series=False))
-    large = {name: value for name, value in data.items() if _leaf_count(value) > LARGE_VALUE_SIZE
-             and name not in ("system", "parameters")}
-    for name in large:
-        del data[name]
-    if run_dir is not None:
-        write_json(run_dir / SERIES_FILE, result.series.to_dict())
-        outputs["series"] = SERIES_FILE
-        if large:
-            write_json(run_dir / LARGE_OUTPUTS_FILE, large)
-            outputs.update({name: LARGE_OUTPUTS_FILE for name in large})
-        outputs = {name: file for name, file in outputs.items() if (run_dir / file).exists()}
-    data["outputs"] = outputs
-    return data
+    return simulation_record(result, run_dir, outputs)
+
+
+def _method_module(method: str):
+    """The module that runs ``method``: deltamix.theory, deltamix.dsmc or deltamix.md."""
+    return importlib.import_module(f"deltamix.{method}")
 
 
 def _execute_into_store(spec: RunSpec, store_path: str) -> dict:
@@ -169,6 +146,7 @@ def _execute_into_store(spec: RunSpec, store_path: str) -> dict:
         store = ResultsStore(store_path, create=False)
         if store.has(spec):  # stored meanwhile (a rescheduled task, another sweep)
             return {"status": "already_stored", "key": key, "host": host}
+        _method_module(spec.method)  # imported before the clock starts: a worker's first run is not charged for it
         started = time.perf_counter()
         with store.writing(spec) as pending:
             stored = pending.commit(execute(spec, pending.path))
@@ -411,9 +389,9 @@ def run_sweep(
             else:
                 lost.append(spec)
         futures.clear()
-        in_flight = {writer[0] for writer in map(store.temporary_writer, store.remove_stale_temporaries())
-                     if writer is not None}
-        report.removed_temporaries += len(in_flight)
+        removed = store.remove_stale_temporaries()
+        report.removed_temporaries += len(removed)
+        in_flight = {writer[0] for writer in map(store.temporary_writer, removed) if writer is not None}
         executor.restart()
         report.restarts += 1
         bar.message(f"sweep: a local worker process died; restarted the workers, resubmitting {len(lost)} runs")
@@ -454,13 +432,12 @@ def run_sweep(
                 future.cancel()
             if isinstance(executor, LocalProcessExecutor):
                 executor.terminate()
-            for future, spec in futures.items():
-                if future.done() and not future.cancelled() and future.exception() is None:
-                    finish(future, spec)
-                elif store.has(spec):  # stored by its worker while we were stopping
-                    report.stored.append(spec)
-                else:
-                    report.not_run.append(spec)
+            # Account for every spec from the store itself: a run its worker stored while we
+            # were stopping is stored; one neither stored nor reported failed was not run.
+            accounted = set(report.stored) | {failed.spec for failed in report.failed}
+            for spec in todo:
+                if spec not in accounted:
+                    (report.stored if store.has(spec) else report.not_run).append(spec)
             report.removed_temporaries += len(store.remove_stale_temporaries())
             report.wall_seconds = time.monotonic() - started
             bar.close(report.summary())
@@ -506,12 +483,14 @@ class LocalProcessExecutor(concurrent.futures.Executor):
     def terminate(self) -> None:
         """Cancels the queued calls and kills the worker processes now (runs in flight are lost;
         their temporary directories are removed by the next sweep)."""
-        self._pool.shutdown(wait=False, cancel_futures=True)
         if hasattr(self._pool, "terminate_workers"):  # Python ≥ 3.14
             self._pool.terminate_workers()
             return
-        # Before 3.14 the pool has no public way to stop a running call: kill its processes.
-        for process in list(getattr(self._pool, "_processes", {}).values()):
+        # Before 3.14 the pool has no public way to stop a running call: kill its processes
+        # (taken before shutdown, which forgets them).
+        processes = list((getattr(self._pool, "_processes", None) or {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
             if process.is_alive():
                 process.terminate()
 
