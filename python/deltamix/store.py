@@ -489,7 +489,8 @@ class ResultsStore:
             if info.get("format") != STORE_FORMAT:
                 raise ValueError(f"{self.path}: store format {info.get('format')!r}, this deltamix reads {STORE_FORMAT}")
         else:
-            if self.path.exists() and any(self.path.iterdir()):
+            # Entries named "." or "_"… are a store's own (another process creating it right now).
+            if self.path.exists() and any(not entry.name.startswith((".", "_")) for entry in self.path.iterdir()):
                 raise ValueError(f"{self.path}: not a deltamix results store (no {_MARKER}) and not empty")
             self.path.mkdir(parents=True, exist_ok=True)
             _write_json_atomically(marker, {"format": STORE_FORMAT, "created": _now(), "created_by": __version__})
