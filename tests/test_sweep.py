@@ -371,14 +371,15 @@ def test_sweep_through_a_dask_scheduler(cluster, tmp_path):
 
 
 def _kill_first_worker_in_flight(store, pids, killed, deadline=60.0, in_run=0.3):
-    """Waits until one of ``pids`` is writing a run in ``store`` (its temporary directory exists),
-    lets it run ``in_run`` seconds, kills it with SIGKILL and records whether the run was still in
-    flight (its temporary directory not yet renamed)."""
+    """Waits until a worker process — one of ``pids``, or with None any process but this one —
+    is writing a run in ``store`` (its temporary directory exists), lets it run ``in_run``
+    seconds, kills it with SIGKILL and records whether the run was still in flight (its
+    temporary directory not yet renamed)."""
     stop = time.monotonic() + deadline
     while time.monotonic() < stop:
         for path in store.temporaries():
             writer = store.temporary_writer(path)
-            if writer is not None and writer[2] in pids:
+            if writer is not None and (writer[2] in pids if pids is not None else writer[2] != os.getpid()):
                 time.sleep(in_run)
                 os.kill(writer[2], signal.SIGKILL)
                 killed.update(key=writer[0], pid=writer[2], in_flight=path.exists())
@@ -420,11 +421,8 @@ def test_local_worker_killed_mid_sweep_is_restarted(tmp_path):
     specs = dsmc_specs(4)
     executor = LocalProcessExecutor(2)
     try:
-        pids = set()
-        for future in [executor.submit(os.getpid) for _ in range(8)]:
-            pids.add(future.result())
         killed = {}
-        killer = threading.Thread(target=_kill_first_worker_in_flight, args=(store, pids, killed))
+        killer = threading.Thread(target=_kill_first_worker_in_flight, args=(store, None, killed))
         killer.start()
         report = run_sweep(specs, store, executor, progress=False)
         killer.join()
