@@ -64,7 +64,9 @@ METHODS = ("theory", "dsmc", "md")
 
 #: Options whose value names an output file. In a spec they hold a bare file name; the run
 #: writes that file inside its own run directory (so the key never depends on where the store is).
-OUTPUT_FILE_OPTIONS = {"theory": (), "dsmc": (), "md": ("snapshots", "checkpoint")}
+OUTPUT_FILE_OPTIONS = {"theory": (), "dsmc": (), "md": ("snapshots", "checkpoint", "gij")}
+#: Options a spec may not have: they read files from outside the run (the key could not say what ran).
+REFUSED_OPTIONS = {"theory": (), "dsmc": ("resume",), "md": ("resume",)}
 
 #: Output files of a simulation run, beside result.json: the time series (``TimeSeries.to_dict()``)
 #: and the result fields too large for the table (arrays of more than LARGE_VALUE_SIZE numbers).
@@ -157,8 +159,8 @@ class RunSpec:
         (> 0) are required; every other parameter is passed to the engine's ``run`` as a keyword).
     parameters : mapping
         JSON-able method parameters. Integral floats are stored as ints. The output-file options
-        of :data:`OUTPUT_FILE_OPTIONS` (MD ``snapshots``, ``checkpoint``) must be bare file names:
-        the file is written inside the run's directory.
+        of :data:`OUTPUT_FILE_OPTIONS` (MD ``snapshots``, ``checkpoint``, ``gij``) must be bare
+        file names: the file is written inside the run's directory. ``resume`` is refused.
     seed : int
         Seed of the random generator (≥ 0); recorded for theory runs too, where it is unused.
 
@@ -196,6 +198,9 @@ class RunSpec:
             cpp = parameters["collisions_per_particle"]
             if isinstance(cpp, bool) or not isinstance(cpp, (int, float)) or not cpp > 0:
                 raise SpecError("parameters.collisions_per_particle", f"must be a number > 0, got {cpp!r}")
+        for option in REFUSED_OPTIONS[self.method]:
+            if option in parameters:
+                raise SpecError(f"parameters.{option}", "is not allowed in a run spec (a run starts from its spec alone)")
         for option in OUTPUT_FILE_OPTIONS[self.method]:
             if option in parameters and parameters[option] is not None:
                 name = parameters[option]
@@ -342,13 +347,28 @@ def _leaf_count(value: Any) -> int:
     return 1
 
 
+def _relative_to(value: Any, run_dir: Path) -> Any:
+    """Paths of files inside ``run_dir`` (e.g. MD's ``gij_file``) become bare names: the run
+    directory is renamed once complete, so an absolute path into it would dangle."""
+    if isinstance(value, dict):
+        return {key: _relative_to(item, run_dir) for key, item in value.items()}
+    if isinstance(value, list):
+        return [_relative_to(item, run_dir) for item in value]
+    if isinstance(value, str) and value.startswith(str(run_dir) + os.sep):
+        return os.path.relpath(value, run_dir)
+    return value
+
+
 def simulation_record(result, run_dir: Optional[Path] = None, outputs: Optional[Dict[str, str]] = None) -> dict:
     """The small result dict of a :class:`deltamix.results.SimulationResult`:
     ``to_dict(include_series=False)`` without the values of more than :data:`LARGE_VALUE_SIZE`
-    numbers. With ``run_dir``, the time series goes to ``series.json`` and those large values to
+    numbers, and with paths into ``run_dir`` made relative to it. With ``run_dir``, the time
+    series goes to ``series.json`` and those large values to
     ``large_outputs.json`` there; ``outputs`` (the dict's ``"outputs"``) maps each output to its
     file (``outputs`` given: further output files already in ``run_dir``, by option name)."""
     data = _jsonable(result.to_dict(include_series=False))
+    if run_dir is not None:
+        data = _relative_to(data, Path(run_dir))
     large = {name: value for name, value in data.items()
              if name not in ("system", "parameters") and _leaf_count(value) > LARGE_VALUE_SIZE}
     for name in large:

@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import importlib
-import inspect
 import math
 import multiprocessing
 import os
@@ -96,8 +95,9 @@ def execute(spec: Union[RunSpec, Mapping[str, Any]], run_dir: Optional[Union[str
     With ``run_dir`` (an existing directory; in a sweep, the run's temporary directory in the
     store), the large outputs are written there: ``series.json`` (the time series,
     ``TimeSeries.to_dict()``), ``large_outputs.json`` (the large values, by name) and the files
-    of the output-file options (MD ``snapshots``, ``checkpoint``: bare names, resolved inside
-    ``run_dir``); the dict's ``outputs`` maps each output to its file name. Without ``run_dir``
+    of the output-file options (MD ``snapshots``, ``checkpoint``, ``gij``: bare names, resolved
+    inside ``run_dir``); the dict's ``outputs`` maps each output to its file name, and file paths
+    the engine reports (``gij_file`` …) are made relative to the run directory. Without ``run_dir``
     only the small dict is returned and output-file options are refused.
     """
     if not isinstance(spec, RunSpec):
@@ -121,10 +121,6 @@ def execute(spec: Union[RunSpec, Mapping[str, Any]], run_dir: Optional[Union[str
             raise SpecError(f"parameters.{option}", "names an output file, which needs a run directory (run_dir)")
         options[option] = str(run_dir / name)
         outputs[option] = name
-    accepted = inspect.signature(engine.run).parameters
-    if "progress" in accepted and "progress" not in options:
-        options["progress"] = False  # one bar per sweep, not one per run on every worker's stderr
-
     result = engine.run(system, particles, collisions_per_particle, seed=spec.seed, **options)
     if result.interrupted:
         raise RuntimeError(f"the {spec.method} run was interrupted after {result.collisions} collisions; not stored")
