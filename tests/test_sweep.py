@@ -38,14 +38,19 @@ from deltamix.sweep import (
     slurm_cluster,
 )
 
-try:
-    import deltamix.dsmc  # noqa: F401
 
-    HAVE_DSMC = True
-except ImportError:
-    HAVE_DSMC = False
+def _importable(name):
+    try:
+        __import__(name)
+    except ImportError:
+        return False
+    return True
 
-needs_dsmc = pytest.mark.skipif(not HAVE_DSMC, reason="needs deltamix.dsmc: runs of a few seconds to kill a worker in")
+
+HAVE_DSMC = _importable("deltamix.dsmc")
+HAVE_MD = _importable("deltamix.md")
+needs_simulation = pytest.mark.skipif(not (HAVE_DSMC or HAVE_MD),
+                                      reason="needs deltamix.dsmc or deltamix.md: real runs of seconds to kill a worker in")
 
 
 def case_one(alpha=0.7, phi=0.0):
@@ -387,18 +392,24 @@ def _kill_first_worker_in_flight(store, pids, killed, deadline=60.0, in_run=0.3)
         time.sleep(0.01)
 
 
-def dsmc_specs(count):
-    """DSMC runs of about a second or two each on this machine."""
-    return [RunSpec(case_one(0.7), "dsmc", {"particles": 20000, "collisions_per_particle": 400}, seed=seed)
-            for seed in range(count)]
+def slow_specs(count):
+    """Real simulation runs of about two seconds each on this machine (DSMC if it is there, else
+    MD of the Case I mixture at φ = 0.1), and the pair collisions a complete run does."""
+    if HAVE_DSMC:
+        parameters = {"particles": 20000, "collisions_per_particle": 400}
+        specs = [RunSpec(case_one(0.7), "dsmc", parameters, seed=seed) for seed in range(count)]
+    else:
+        parameters = {"particles": 1000, "collisions_per_particle": 300}
+        specs = [RunSpec(case_one(0.7, phi=0.1), "md", parameters, seed=seed) for seed in range(count)]
+    return specs, parameters["particles"] * parameters["collisions_per_particle"] // 2
 
 
-@needs_dsmc
+@needs_simulation
 def test_worker_killed_mid_sweep_loses_nothing_and_stores_every_run_once(cluster, tmp_path):
     import distributed
 
     store = ResultsStore(tmp_path / "store")
-    specs = dsmc_specs(6)
+    specs, collisions = slow_specs(6)
     with distributed.Client(cluster) as client:
         pids = set(client.run(os.getpid).values())
         killed = {}
@@ -412,13 +423,13 @@ def test_worker_killed_mid_sweep_loses_nothing_and_stores_every_run_once(cluster
     assert store.temporaries() == [] and report.removed_temporaries >= 1
     rerun = store.load_run(killed["key"])
     assert rerun.metadata["pid"] != killed["pid"]  # the lost run was redone by another worker
-    assert rerun.result["collisions"] >= 20000 * 400 // 2  # a complete run, not a partial one
+    assert rerun.result["collisions"] == collisions and not rerun.result["interrupted"]  # complete
 
 
-@needs_dsmc
+@needs_simulation
 def test_local_worker_killed_mid_sweep_is_restarted(tmp_path):
     store = ResultsStore(tmp_path / "store")
-    specs = dsmc_specs(4)
+    specs, collisions = slow_specs(4)
     executor = LocalProcessExecutor(2)
     try:
         killed = {}
@@ -431,6 +442,7 @@ def test_local_worker_killed_mid_sweep_is_restarted(tmp_path):
     assert killed.get("in_flight") and report.restarts == 1
     assert report.ok and sorted(store.keys()) == sorted(spec.key() for spec in specs)
     assert store.temporaries() == []
+    assert all(store.load(spec)["collisions"] == collisions for spec in specs)
 
 
 # -- Slurm and the command line ------------------------------------------------------------------
