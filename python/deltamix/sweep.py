@@ -317,6 +317,8 @@ def run_sweep(
     ``max_crashes``: how many local worker deaths a run may be in flight for before it is
     recorded as failed (with Dask, the scheduler's own ``allowed-failures`` applies).
     """
+    if executor is not None and workers is not None:
+        raise ValueError("workers: applies to the default local executor only (executor is given)")
     started = time.monotonic()
     store = store if isinstance(store, ResultsStore) else ResultsStore(store)
     unique: Dict[RunSpec, None] = {}
@@ -391,13 +393,16 @@ def run_sweep(
         executor.restart()
         report.restarts += 1
         bar.message(f"sweep: a local worker process died; restarted the workers, resubmitting {len(lost)} runs")
+        # No run identified as executing (a worker died outside a run, e.g. while starting):
+        # charge them all, so that a pool that can never run anything ends the sweep.
+        charged = in_flight or {spec.key() for spec in lost}
         for spec in lost:
             key = spec.key()
             if store.has(spec):
                 report.stored.append(spec)
                 bar.advance(stored=1)
                 continue
-            if key in in_flight:
+            if key in charged:
                 crashes[key] = crashes.get(key, 0) + 1
                 if crashes[key] >= max_crashes:
                     fail(spec, f"WorkerCrash: a worker process died {crashes[key]} times while running this spec "
