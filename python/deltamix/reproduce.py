@@ -245,40 +245,290 @@ def plot_figure(figure: Figure, rows: Sequence[dict], directory: Path) -> List[P
     return outputs
 
 
-def reproduce(out: Path, figures: Sequence[int] = THEORY_FIGURES, *, approximations=("maxwellian",),
+# -- simulations ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Preset:
+    """How hard the reproduction works: where the symbols are and how long each run is.
+
+    Every run starts from Maxwellians at the theory's steady partial temperatures (so the
+    transient is short) and averages over its detected steady part.
+    """
+
+    name: str
+    alpha_points: tuple
+    mass_points: tuple
+    dsmc_particles: int
+    dsmc_collisions_per_particle: float
+    md_particles: int
+    md_collisions_per_particle: float
+    figure_ten_particles: int
+    figure_ten_collisions_per_particle: float
+    seed: int = 1
+
+
+QUICK = Preset("quick", (0.4, 0.7, 0.9), (1.0, 4.0, 10.0), 20_000, 300, 2_000, 300, 4_000, 600)
+FULL = Preset("full", tuple(ALPHA_POINTS), tuple(MASS_POINTS), 200_000, 2_000, 10_000, 2_000, 20_000, 2_000)
+PRESETS = {"quick": QUICK, "full": FULL}
+
+
+@dataclass(frozen=True)
+class SimulationPoint:
+    """One simulation symbol of a figure and the run that makes it."""
+
+    panel: int
+    curve: Curve
+    method: str
+    phi: float
+    x: float
+    spec: "object"  # deltamix.store.RunSpec
+
+
+def _initial_temperatures(system: System) -> List[float]:
+    """The theory's steady T_i, in the system's units, as the runs' starting point."""
+    state = theory.steady_state(system)
+    unit = 0.5 * system.mean_mass * system.delta_scale**2
+    return [float(t * unit) for t in state.temperatures]
+
+
+def run_spec(system: System, method: str, preset: Preset, **options):
+    from .store import RunSpec
+
+    particles = preset.dsmc_particles if method == "dsmc" else preset.md_particles
+    collisions = preset.dsmc_collisions_per_particle if method == "dsmc" else preset.md_collisions_per_particle
+    parameters = {"particles": particles, "collisions_per_particle": collisions,
+                  "initial_temperatures": _initial_temperatures(system)}
+    parameters.update(options)
+    return RunSpec(system, method, parameters, seed=preset.seed)
+
+
+def simulation_points(figure: Figure, preset: Preset) -> List[SimulationPoint]:
+    """The runs behind a figure's symbols: every curve × every (method, φ) it shows × the
+    preset's abscissae."""
+    points = []
+    for panel_index, panel in enumerate(figure.panels):
+        xs = preset.alpha_points if panel.x_name == "alpha" else preset.mass_points
+        for curve in panel.curves:
+            for method, phi in curve.simulations:
+                for x in xs:
+                    system = curve.build(float(x), phi)
+                    points.append(SimulationPoint(panel_index, curve, method, phi, float(x), run_spec(system, method, preset)))
+    return points
+
+
+def figure_ten_spec(preset: Preset):
+    """The dense Case III run of Fig. 10 (λ = 5, α = 0.7, φ = 0.2): a GSD snapshot and g_ij."""
+    system = case_three(5.0, 0.7, 0.2)
+    spec = run_spec(system, "md", preset, snapshots="snapshot.gsd", gij="gij.csv")
+    from .store import RunSpec
+
+    parameters = dict(spec.parameters, particles=preset.figure_ten_particles,
+                      collisions_per_particle=preset.figure_ten_collisions_per_particle)
+    return RunSpec(system, "md", parameters, seed=preset.seed)
+
+
+def _simulation_row(figure: Figure, point: SimulationPoint, result: dict) -> dict:
+    panel = figure.panels[point.panel]
+    row = _base_row(figure, point.panel, point.curve, panel.x_name, point.x, point.phi)
+    alpha = float(row["alpha"])
+    scale = (1.0 - alpha) ** 2
+    row.update(method=point.method, approximation="", T_star=result.get("T_star"), T_star_err=result.get("T_star_err"),
+               T_ratio=result.get("T_ratio"), T_ratio_err=result.get("T_ratio_err"),
+               particles=point.spec.parameters["particles"],
+               collisions_per_particle=point.spec.parameters["collisions_per_particle"], seed=point.spec.seed)
+    if result.get("T_star") is not None:
+        row.update(scaled_T=scale * result["T_star"], scaled_T_err=scale * (result.get("T_star_err") or 0.0))
+    for i in range(2):
+        row[f"kurtosis_{i + 1}"] = result["kurtosis"][i]
+        row[f"kurtosis_{i + 1}_err"] = result["kurtosis_err"][i]
+    return row
+
+
+def simulation_rows(figure: Figure, preset: Preset, store) -> List[dict]:
+    """CSV rows of the figure's symbols, read from the results store (runs not stored are left out)."""
+    rows = []
+    for point in simulation_points(figure, preset):
+        if store.has(point.spec):
+            row = _simulation_row(figure, point, store.load(point.spec))
+            # The theory at the very system simulated, for the report's deviations (not in the CSV).
+            system = point.spec.to_system()
+            state = theory.steady_state(system)
+            row["theory_scaled_T"], row["theory_T_ratio"] = state.scaled_temperature, state.T_ratio
+            if "sonine" in theory.APPROXIMATIONS:
+                sonine = theory.steady_state(system, approximation="sonine")
+                row["sonine_scaled_T"], row["sonine_T_ratio"] = sonine.scaled_temperature, sonine.T_ratio
+                row["sonine_kurtosis"] = [float(k) for k in sonine.kurtosis]
+            rows.append(row)
+    return rows
+
+
+# -- Fig. 10 -----------------------------------------------------------------------------------
+
+
+def plot_figure_ten(run, directory: Path) -> List[Path]:
+    """Top: the last snapshot (species 1 black, species 2 blue). Bottom: g_ij(r) of approaching
+    pairs against r/σ, with the Enskog χ of eq. 3.6 as an asterisk at contact."""
+    import gsd.hoomd
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import EllipseCollection
+
+    with gsd.hoomd.open(str(run.output("snapshot.gsd")), "r") as trajectory:
+        frame = trajectory[len(trajectory) - 1]
+    positions = frame.particles.position[:, :2]
+    types = frame.particles.typeid
+    diameters = frame.particles.diameter
+    box = float(frame.configuration.box[0])
+    table = _read_gij(run.output("gij.csv"))
+    system = run.spec.to_system()
+
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(5.2, 9.0), gridspec_kw={"height_ratios": [1.1, 1.0]})
+    colors = np.where(types == 0, "black", "tab:blue")
+    top.add_collection(EllipseCollection(diameters, diameters, 0.0, units="xy", offsets=positions,
+                                         offset_transform=top.transData, facecolors=colors, edgecolors="none"))
+    top.set_xlim(-box / 2, box / 2)
+    top.set_ylim(-box / 2, box / 2)
+    top.set_aspect("equal")
+    top.set_xticks([])
+    top.set_yticks([])
+    top.set_title(f"Case III, λ=5, α=0.7, φ=0.2: N={len(types)} (type 1 black, type 2 blue)", fontsize=9)
+    styles = {"11": ("black", "-"), "12": ("tab:purple", "--"), "22": ("tab:blue", "-.")}
+    for pair, (color, style) in styles.items():
+        column = f"g_{pair}_approaching"
+        if column in table:
+            bottom.plot(table["r_over_sigma"], table[column], style, color=color, label=f"$g_{{{pair}}}$ (approaching)")
+    bottom.plot([1.0], [system.chi[0, 0]], "*", color="red", ms=12, label=f"Enskog χ = {system.chi[0, 0]:.3f}")
+    bottom.axhline(1.0, color="grey", lw=0.5)
+    bottom.set_xlim(0.95, 3.0)
+    bottom.set_xlabel(r"$r/\sigma$")
+    bottom.set_ylabel(r"$g_{ij}(r)$")
+    bottom.legend(fontsize=8, frameon=False)
+    fig.suptitle("Fig. 10. Dense Case III: snapshot and pair correlations", fontsize=9)
+    fig.tight_layout()
+    outputs = []
+    for suffix in ("png", "pdf"):
+        path = directory / f"figure10.{suffix}"
+        fig.savefig(path, dpi=150)
+        outputs.append(path)
+    plt.close(fig)
+    return outputs
+
+
+def _read_gij(path: Path) -> Dict[str, np.ndarray]:
+    with path.open() as handle:
+        reader = csv.DictReader(line for line in handle if not line.startswith("#"))
+        rows = list(reader)
+    return {name: np.array([float(r[name]) for r in rows]) for name in rows[0]}
+
+
+def figure_ten_rows(run) -> List[dict]:
+    """Fig. 10's numbers: measured contact values (approaching pairs) beside the Enskog χ."""
+    result = run.result
+    system = run.spec.to_system()
+    measured = result.get("chi_measured") or {}
+    rows = []
+    for key, values in measured.items():
+        rows.append({"quantity": key, "values": values})
+    rows.append({"quantity": "chi_enskog", "values": [[float(c) for c in row] for row in system.chi]})
+    return rows
+
+
+# -- the whole reproduction ---------------------------------------------------------------------------------
+
+
+def reproduce(out: Path, figures: Sequence[int] = tuple(FIGURES), *, preset: Optional[Preset] = QUICK,
+              executor=None, workers: Optional[int] = None, approximations=("maxwellian",),
               log=sys.stderr) -> Dict[int, List[dict]]:
-    """Computes and draws the requested figures into ``out``: figureK.csv, .png, .pdf."""
+    """Computes and draws the requested figures into ``out``: figureK.csv, .png, .pdf, and
+    ``report.md``. With a ``preset``, the simulations behind the symbols run first as one sweep
+    (stored in ``out/runs``; a rerun skips what is stored); ``preset=None`` draws theory only."""
+    from .store import ResultsStore
+    from .sweep import run_sweep
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    all_rows = {}
+    store = ResultsStore(out / "runs") if preset is not None else None
+    report = None
+    if preset is not None:
+        specs = [p.spec for number in figures if number in THEORY_FIGURES for p in simulation_points(FIGURES[number], preset)]
+        if 10 in figures:
+            specs.append(figure_ten_spec(preset))
+        report = run_sweep(specs, store, executor, progress=log, workers=workers)
+        for failure in report.failed:
+            print(f"failed: {failure}", file=log)
+    all_rows: Dict[int, List[dict]] = {}
     for number in figures:
+        if number == 10:
+            if store is not None and store.has(figure_ten_spec(preset)):
+                run = store.load_run(figure_ten_spec(preset))
+                plot_figure_ten(run, out)
+                all_rows[10] = figure_ten_rows(run)
+                _write_figure_ten_csv(out / "figure10.csv", run)
+                print(f"figure 10 -> {out / 'figure10.png'}", file=log)
+            continue
         figure = FIGURES[number]
         rows: List[dict] = []
         for approximation in approximations:
             rows += theory_rows(figure, approximation)
+        if store is not None:
+            rows += simulation_rows(figure, preset, store)
         write_csv(out / f"figure{number}.csv", rows)
         plot_figure(figure, rows, out)
         all_rows[number] = rows
         print(f"figure {number}: {len(rows)} rows -> {out / f'figure{number}.png'}", file=log)
+    from .report import write_report
+
+    write_report(out, all_rows, preset=preset, store=store, sweep=report)
     return all_rows
+
+
+def _write_figure_ten_csv(path: Path, run) -> None:
+    """figure10.csv: g_ij(r) of the run (all and approaching pairs), as the engine wrote it."""
+    import shutil
+
+    temporary = path.with_suffix(".csv.tmp")
+    shutil.copyfile(run.output("gij.csv"), temporary)
+    temporary.replace(path)
 
 
 def command_reproduce(args) -> int:
     from .cli import UsageError
+    from .sweep import executor_from_arguments
 
-    figures = args.figure or list(THEORY_FIGURES)
-    unknown = [k for k in figures if k not in FIGURES]
+    figures = args.figure or list(FIGURES) + [10]
+    unknown = [k for k in figures if k not in FIGURES and k != 10]
     if unknown:
-        raise UsageError(f"--figure: must be in 1..{max(FIGURES)} (theory figures), got {unknown[0]}")
+        raise UsageError(f"--figure: must be in 1..10, got {unknown[0]}")
+    preset = None if args.theory_only else PRESETS["full" if args.full else "quick"]
+    approximations = tuple(dict.fromkeys(["maxwellian"] + (["sonine"] if args.sonine else [])))
     start = time.perf_counter()
-    reproduce(Path(args.out), figures)
-    print(f"deltamix reproduce: {len(figures)} figure(s) in {time.perf_counter() - start:.1f} s -> {args.out}",
-          file=sys.stderr)
+    executor = None
+    if preset is not None and (args.scheduler or args.slurm):
+        executor = executor_from_arguments(args)
+    try:
+        reproduce(Path(args.out), sorted(set(figures)), preset=preset, executor=executor,
+                  workers=args.workers, approximations=approximations)
+    finally:
+        if executor is not None:
+            executor.shutdown()
+    print(f"deltamix reproduce ({'theory only' if preset is None else preset.name}): {len(set(figures))} figure(s) "
+          f"in {time.perf_counter() - start:.1f} s -> {args.out}", file=sys.stderr)
     return 0
 
 
 def add_command(commands) -> None:
-    parser = commands.add_parser("reproduce", help="the paper's figures: CSV, PNG and PDF")
-    parser.add_argument("--figure", type=int, action="append", metavar="K", help="only figure K (repeatable)")
+    from .sweep import add_executor_arguments
+
+    parser = commands.add_parser("reproduce", help="the paper's figures: CSV, PNG, PDF and a report")
+    size = parser.add_mutually_exclusive_group()
+    size.add_argument("--quick", action="store_true", help="fewer points, shorter runs (default; < 15 min on 2 cores)")
+    size.add_argument("--full", action="store_true", help="publication precision (relative error of T* < 0.5%% per point)")
+    size.add_argument("--theory-only", action="store_true", help="draw the theory lines only (seconds)")
+    parser.add_argument("--figure", type=int, action="append", metavar="K", help="only figure K (repeatable; 1..10)")
     parser.add_argument("--out", default="results", help="output folder (default: results)")
+    parser.add_argument("--sonine", action="store_true", help="add the first-Sonine theory lines (dashed)")
+    add_executor_arguments(parser)
     parser.set_defaults(handler=command_reproduce)

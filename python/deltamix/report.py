@@ -1,0 +1,168 @@
+"""The reproduction report: for every figure, how far the theory is from DSMC and from MD, and
+the numbers the paper quotes in its text beside ours. Written as ``report.md`` next to the figures."""
+
+from __future__ import annotations
+
+import math
+import platform
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence
+
+from . import __version__, paper
+
+__all__ = ["write_report", "deviations"]
+
+_QUANTITY = {"scaled_T": "(1−α)²T*", "T_ratio": "T1/T2"}
+
+
+def _number(value) -> Optional[float]:
+    if value is None or value == "":
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def deviations(rows: Sequence[dict], method: str, quantity: str, reference: str = "theory") -> List[dict]:
+    """Relative deviations ``(reference − simulation)/simulation`` of ``quantity`` at every
+    simulated point of ``method``, largest first, with the point's combined relative error."""
+    out = []
+    for row in rows:
+        if row.get("method") != method:
+            continue
+        simulated, predicted = _number(row.get(quantity)), _number(row.get(f"{reference}_{quantity}"))
+        if simulated is None or predicted is None:
+            continue
+        error = _number(row.get(f"{quantity}_err")) or 0.0
+        out.append({"deviation": (predicted - simulated) / simulated, "error": error / abs(simulated), "row": row})
+    return sorted(out, key=lambda d: -abs(d["deviation"]))
+
+
+def _where(row: dict) -> str:
+    parts = [f"φ={row['phi']:g}"]
+    for name in ("alpha", "mass_ratio", "lambda", "diameter_ratio"):
+        if row.get(name) not in ("", None):
+            parts.append(f"{name}={float(row[name]):g}")
+    return ", ".join(parts)
+
+
+def _percent(value: Optional[float]) -> str:
+    return "—" if value is None else f"{100 * value:+.2f} %"
+
+
+def _figure_section(number: int, rows: Sequence[dict], quantity_of_panel: Sequence[str]) -> List[str]:
+    lines = [f"## Figure {number}", "", f"![Figure {number}](figure{number}.png)", ""]
+    quantities = sorted(set(quantity_of_panel))
+    table = ["| comparison | quantity | points | largest deviation (theory − sim)/sim | its relative error | at |",
+             "|---|---|---|---|---|---|"]
+    any_row = False
+    for quantity in quantities:
+        for method in ("dsmc", "md"):
+            by_phi: Dict[float, list] = {}
+            for d in deviations(rows, method, quantity):
+                by_phi.setdefault(float(d["row"]["phi"]), []).append(d)
+            for phi, found in sorted(by_phi.items()):
+                worst = found[0]
+                table.append(f"| Maxwellian theory vs {method.upper()} (φ={phi:g}) | {_QUANTITY[quantity]} | {len(found)} | "
+                             f"{_percent(worst['deviation'])} | {100 * worst['error']:.2f} % | {_where(worst['row'])} |")
+                any_row = True
+                sonine = deviations([d["row"] for d in found], method, quantity, reference="sonine")
+                if sonine:
+                    table.append(f"| Sonine theory vs {method.upper()} (φ={phi:g}) | {_QUANTITY[quantity]} | {len(sonine)} | "
+                                 f"{_percent(sonine[0]['deviation'])} | {100 * sonine[0]['error']:.2f} % | "
+                                 f"{_where(sonine[0]['row'])} |")
+    lines += table if any_row else ["No simulation points were run for this figure (theory only)."]
+    return lines + [""]
+
+
+def _cell(text: str) -> str:
+    """Markdown table cells cannot hold a bare '|'."""
+    return text.replace("|", "\\|")
+
+
+def _find(rows: Sequence[dict], **criteria) -> Optional[dict]:
+    for row in rows:
+        if all(row.get(k) not in ("", None) and (abs(float(row[k]) - v) < 1e-12 if isinstance(v, float) else row[k] == v)
+               for k, v in criteria.items()):
+            return row
+    return None
+
+
+def _pair(row: Optional[dict], name: str) -> str:
+    if row is None:
+        return "not run"
+    values = [(_number(row.get(f"{name}_1")), _number(row.get(f"{name}_1_err"))),
+              (_number(row.get(f"{name}_2")), _number(row.get(f"{name}_2_err")))]
+    return ", ".join("—" if v is None else f"{v:.3f} ± {e or 0:.3f}" for v, e in values)
+
+
+def _paper_section(all_rows: Dict[int, List[dict]], store) -> List[str]:
+    lines = ["## The paper's numbers beside ours", "",
+             "| quantity | where | paper | deltamix | Sonine prediction |", "|---|---|---|---|---|"]
+    fig1, fig2 = all_rows.get(1, []), all_rows.get(2, [])
+    cases = [("case_one_m0.5_s2_a0.9", fig1, dict(method="dsmc", mass_ratio=0.5, alpha=0.9)),
+             ("case_one_m0.5_s2_a0.4", fig1, dict(method="dsmc", mass_ratio=0.5, alpha=0.4)),
+             ("case_one_m10_s1_a0.7", fig2, dict(method="dsmc", mass_ratio=10.0, alpha=0.7))]
+    for key, rows, criteria in cases:
+        quoted = paper.KURTOSIS_DSMC[key]
+        row = _find(rows, **criteria)
+        sonine = row.get("sonine_kurtosis") if row else None
+        lines.append(f"| {_cell(quoted.description)} | {quoted.where} | {quoted.value[0]:g}, {quoted.value[1]:g} | "
+                     f"{_pair(row, 'kurtosis')} | {'—' if not sonine else ', '.join(f'{k:.3f}' for k in sonine)} |")
+    md_row = _find(fig2, method="md", mass_ratio=10.0, alpha=0.7)
+    lines.append(f"| {_cell(paper.KURTOSIS_MD.description)} | {paper.KURTOSIS_MD.where} | "
+                 f"{paper.KURTOSIS_MD.value[0]:g}, {paper.KURTOSIS_MD.value[1]:g} | {_pair(md_row, 'kurtosis')} | |")
+    at_04 = [d for d in deviations(fig1, "dsmc", "scaled_T") if abs(float(d["row"]["alpha"]) - 0.4) < 1e-12]
+    ours = ", ".join(f"{_percent(d['deviation'])} (m1/m2={float(d['row']['mass_ratio']):g})" for d in at_04) or "not run"
+    lines.append(f"| {_cell(paper.FIG1_DEVIATION.description)} | {paper.FIG1_DEVIATION.where} | < 4–5 % | {ours} | |")
+    from .reproduce import case_three
+
+    chi = case_three(5.0, 0.7, 0.2).chi[0, 0]
+    lines.append(f"| {_cell(paper.CHI_ENSKOG_PHI_0_2.description)} | {paper.CHI_ENSKOG_PHI_0_2.where} | ≃ 1.43 | {chi:.4f} | |")
+    fig10 = all_rows.get(10)
+    shifts = "not run"
+    if fig10:
+        measured = {r["quantity"]: r["values"] for r in fig10}
+        approaching = measured.get("approaching") or measured.get("chi_approaching") or measured.get("from_gij_approaching")
+        if approaching is not None:
+            shifts = f"{_percent(approaching[0][0] / chi - 1)}, {_percent(approaching[1][1] / chi - 1)}"
+    lines.append(f"| {_cell(paper.CHI_SHIFTS.description)} | {paper.CHI_SHIFTS.where} | +20 %, −15 % | {shifts} | |")
+    fig5 = deviations(all_rows.get(5, []), "md", "scaled_T")
+    worst5 = f"{_percent(fig5[0]['deviation'])} at {_where(fig5[0]['row'])}" if fig5 else "not run"
+    lines.append(f"| {_cell(paper.CASE_TWO_DENSITY.description)} | {paper.CASE_TWO_DENSITY.where} | up to 20 % | {worst5} | |")
+    fig89 = deviations(all_rows.get(8, []), "md", "scaled_T") + deviations(all_rows.get(9, []), "md", "T_ratio")
+    fig89.sort(key=lambda d: -abs(d["deviation"]))
+    worst89 = f"{_percent(fig89[0]['deviation'])} at {_where(fig89[0]['row'])}" if fig89 else "not run"
+    lines.append(f"| {_cell(paper.CASE_THREE_DISCREPANCY.description)} | {paper.CASE_THREE_DISCREPANCY.where} | ≤ 7 % | {worst89} | |")
+    return lines + [""]
+
+
+def write_report(out: Path, all_rows: Dict[int, List[dict]], *, preset=None, store=None, sweep=None) -> Path:
+    """Writes ``out/report.md`` (atomically) and returns its path."""
+    from .reproduce import FIGURES
+
+    lines = ["# deltamix: reproduction of Brito, Soto & Garzó", "",
+             f"deltamix {__version__} on {platform.node()}; preset: {preset.name if preset else 'theory only'}.",
+             ""]
+    if preset is not None:
+        lines += [f"DSMC: {preset.dsmc_particles} particles × {preset.dsmc_collisions_per_particle:g} collisions per "
+                  f"particle; MD: {preset.md_particles} particles × {preset.md_collisions_per_particle:g}; every run "
+                  "starts at the theory's steady partial temperatures and averages over its detected steady part. "
+                  "Errors are one standard error, time correlation included.", ""]
+    if sweep is not None:
+        lines += [f"Sweep: {sweep.summary()}.", ""]
+    lines += ["Deviations are (theory − simulation)/simulation at the simulated points, the theory evaluated "
+              "at the very system simulated (its φ included).", ""]
+    lines += _paper_section(all_rows, store)
+    for number in sorted(all_rows):
+        if number == 10:
+            lines += ["## Figure 10", "", "![Figure 10](figure10.png)", ""]
+            for entry in all_rows[10]:
+                lines.append(f"- `{entry['quantity']}`: {entry['values']}")
+            lines.append("")
+            continue
+        lines += _figure_section(number, all_rows[number], [p.y_name for p in FIGURES[number].panels])
+    path = Path(out) / "report.md"
+    temporary = path.with_suffix(".md.tmp")
+    temporary.write_text("\n".join(lines) + "\n")
+    temporary.replace(path)
+    return path
