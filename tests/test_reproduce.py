@@ -1,0 +1,81 @@
+"""End-to-end reproduction of one figure at tiny size: schema, theory rows, physics of the points."""
+
+import csv
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from deltamix import theory
+from deltamix.reproduce import CSV_COLUMNS, FIGURES, Preset, case_two, reproduce, simulation_points
+
+TINY = Preset("tiny", (0.6,), (1.0, 5.0), 3_000, 150, 400, 150, 400, 100)
+
+
+def read_rows(path):
+    with path.open() as handle:
+        return list(csv.DictReader(handle))
+
+
+@pytest.fixture(scope="module")
+def figure_four(tmp_path_factory):
+    out = tmp_path_factory.mktemp("fig4")
+    log = io.StringIO()
+    reproduce(out, [4], preset=TINY, workers=2, log=log)
+    return out, log.getvalue()
+
+
+def test_csv_schema_and_files(figure_four):
+    out, _ = figure_four
+    for name in ("figure4.csv", "figure4.png", "figure4.pdf", "report.md"):
+        assert (out / name).is_file()
+    with (out / "figure4.csv").open() as handle:
+        assert next(csv.reader(handle)) == CSV_COLUMNS
+    methods = {row["method"] for row in read_rows(out / "figure4.csv")}
+    assert methods == {"theory", "dsmc", "md"}
+
+
+def test_theory_rows_equal_the_theory_module_exactly(figure_four):
+    out, _ = figure_four
+    for row in read_rows(out / "figure4.csv"):
+        if row["method"] != "theory":
+            continue
+        state = theory.steady_state(case_two(float(row["lambda"]), float(row["alpha"]), float(row["phi"])))
+        assert float(row["T_star"]) == state.T_star
+        assert float(row["scaled_T"]) == state.scaled_temperature
+        assert float(row["T_ratio"]) == state.T_ratio
+
+
+def test_case_two_simulations_have_equal_temperatures_within_their_errors(figure_four):
+    out, _ = figure_four
+    simulated = [r for r in read_rows(out / "figure4.csv") if r["method"] in ("dsmc", "md")]
+    assert len(simulated) == 6  # 3 values of λ × (DSMC, MD) × 1 α
+    for row in simulated:
+        ratio, error = float(row["T_ratio"]), float(row["T_ratio_err"])
+        assert 0 < error < 0.05
+        assert abs(ratio - 1.0) < 4 * error, row  # Case II: T1 = T2 by symmetry
+
+
+def test_dsmc_and_md_agree_within_combined_errors_when_dilute(figure_four):
+    out, _ = figure_four
+    rows = read_rows(out / "figure4.csv")
+    for lam in ("2.0", "0.9", "0.0"):
+        dsmc = next(r for r in rows if r["method"] == "dsmc" and r["lambda"] == lam)
+        md = next(r for r in rows if r["method"] == "md" and r["lambda"] == lam)
+        combined = np.hypot(float(dsmc["scaled_T_err"]), float(md["scaled_T_err"]))
+        # Equal sizes, x1 = ½: the Enskog steady state does not depend on φ, so dilute MD (φ = 0.01)
+        # and DSMC (φ = 0) must agree within their errors.
+        assert abs(float(dsmc["scaled_T"]) - float(md["scaled_T"])) < 4 * combined
+
+
+def test_rerun_resumes_without_recomputing(figure_four):
+    out, _ = figure_four
+    runs = sorted((out / "runs").glob("*-*/result.json"))
+    stamps = [p.stat().st_mtime_ns for p in runs]
+    assert len(runs) == len(simulation_points(FIGURES[4], TINY))
+    log = io.StringIO()
+    reproduce(out, [4], preset=TINY, workers=2, log=log)
+    assert "6 already stored, 0 stored now" in log.getvalue()
+    assert [p.stat().st_mtime_ns for p in runs] == stamps
