@@ -4,7 +4,7 @@
 Prints, for N runs: the execution time of the runs themselves in this process; the store's
 write cost per run (``ResultsStore.save``); and the wall time, runs per second and overhead
 per run of ``run_sweep`` on the local process pool and on a Dask LocalCluster of two worker
-processes (pool start-up included, then a rerun that finds every run stored).
+processes (pool start-up included), and a rerun that finds every run stored.
 
     python bench/bench_sweep.py [N]
 """
@@ -50,7 +50,7 @@ def main(count=200):
         assert report.ok
         rows.append(("local pool, 2 processes", report.wall_seconds))
         rerun = run_sweep(runs, Path(directory) / "local", progress=False, workers=2)
-        rows.append(("  rerun, all stored", rerun.wall_seconds))
+        assert rerun.already_stored == count
         import distributed
 
         with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
@@ -62,6 +62,7 @@ def main(count=200):
     for name, wall in rows:
         overhead = 1e3 * (2 * wall / count - execution)
         print(f"{name:32s} {wall:8.2f} {count / wall:8.1f} {overhead:26.2f}")
+    print(f"rerun of the local sweep, every run stored: {rerun.wall_seconds:.3f} s (no worker started)")
 
 
 if __name__ == "__main__":
