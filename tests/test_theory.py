@@ -220,3 +220,19 @@ def test_transient_without_injection_is_haff_cooling():
     times = np.linspace(0.0, 50.0, 11)
     result = theory.transient(system, [1.0], times)
     np.testing.assert_allclose(result.partial_temperatures[:, 0], 1.0 / (1.0 + 0.5 * nu0 * zeta_star * times) ** 2, rtol=1e-7)
+
+
+@pytest.mark.parametrize("species", [2, 3])
+def test_fallback_solver_finds_the_same_steady_state(species):
+    # The bracketing (binary) and relaxation + hybr (s ≥ 3) fallback, used when the batched
+    # Newton stalls, must land on the same solution on its own.
+    rng = np.random.default_rng(11 + species)
+    for _ in range(5):
+        system = random_system(rng, species=species)
+        batch = theory._Batch.of([system])
+        logs, norm = theory._solve_one_robust(system, batch)
+        fallback = theory._result(system, batch, logs, norm[0])
+        newton = theory.steady_state(system)
+        assert fallback.converged
+        assert fallback.T_star == pytest.approx(newton.T_star, rel=1e-9)
+        np.testing.assert_allclose(fallback.gamma, newton.gamma, rtol=1e-9)
