@@ -23,3 +23,4 @@ validation: install-test
 
 bench: install
 	$(PYTHON) bench/bench_theory.py
+	$(PYTHON) bench/bench_sonine.py
