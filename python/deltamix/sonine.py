@@ -43,6 +43,7 @@ by a damped Newton iteration from the Maxwellian steady state (batched over many
 from __future__ import annotations
 
 import math
+import numbers
 import warnings
 from dataclasses import dataclass
 from typing import List, Sequence
@@ -174,7 +175,7 @@ class _Pairs:
 def _delta_star_of(system: System, T_star: float) -> np.ndarray:
     if system.delta_scale == 0.0:
         raise ValueError("T_star: undefined when every Δ_ij is 0 (T* = T/(m̄Δ²/2) needs some Δ_ij > 0)")
-    if not (isinstance(T_star, (int, float, np.floating)) and math.isfinite(T_star) and T_star > 0):
+    if isinstance(T_star, bool) or not isinstance(T_star, numbers.Real) or not (math.isfinite(T_star) and T_star > 0):
         raise ValueError(f"T_star: must be a finite number > 0, got {T_star!r}")
     return system.delta / system.delta_scale / math.sqrt(T_star)
 
