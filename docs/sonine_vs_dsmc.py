@@ -173,9 +173,13 @@ def main(argv=None) -> int:
     def simulate(row):
         return cached_dsmc(cache, row["system"], args.particles, args.collisions_per_particle, args.seed)
 
-    with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
-        for row, result in zip(rows, pool.map(simulate, rows)):
-            row["dsmc"] = result
+    try:
+        with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+            for row, result in zip(rows, pool.map(simulate, rows)):
+                row["dsmc"] = result
+    except RuntimeError as error:
+        print(f"sonine_vs_dsmc: {error}", file=sys.stderr)
+        return 2
     table, failures = comparison_table(rows)
     header = (f"DSMC: {args.particles} particles, {args.collisions_per_particle} collisions per particle, "
               f"seed {args.seed}; φ = 0, d = 2, x1 = 1/2.\n\n")
