@@ -12,7 +12,7 @@ install-test:
 	$(PYTHON) -m pip install ".[test]"
 
 reproduce: install
-	deltamix reproduce --out results
+	$(PYTHON) -m deltamix reproduce --out results
 
 test: install-test
 	cargo test --workspace --release

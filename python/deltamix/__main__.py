@@ -1,0 +1,7 @@
+"""``python -m deltamix`` is the ``deltamix`` command."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())
