@@ -10,5 +10,6 @@
 //! The engines never rescale what they are given.
 
 pub mod collision;
+pub mod dsmc;
 pub mod mixture;
 pub mod observables;

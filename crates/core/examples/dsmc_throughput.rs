@@ -1,0 +1,63 @@
+//! Collisions per second of the DSMC engine on one core: `cargo run --release --example
+//! dsmc_throughput -- DIM PARTICLES COLLISIONS_PER_PARTICLE` (the Python bench/bench_dsmc.py is
+//! the reference benchmark; this one isolates the Rust engine).
+
+use deltamix_core::dsmc::{Dsmc, DsmcConfig};
+use deltamix_core::mixture::Mixture;
+use std::time::Instant;
+
+/// CPU time of this thread in seconds (Linux /proc; wall time is meaningless on a shared machine).
+fn cpu_seconds() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    Some(text.split_whitespace().next()?.parse::<f64>().ok()? * 1e-9)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let dim: usize = args.get(1).map_or(3, |a| a.parse().unwrap());
+    let particles: usize = args.get(2).map_or(100_000, |a| a.parse().unwrap());
+    let per_particle: f64 = args.get(3).map_or(20.0, |a| a.parse().unwrap());
+    // Case I of the paper: m1/m2 = 1/2, σ1 = 2σ2, x1 = ½, α = 0.7, Δ_ij = 1, φ = 0.
+    let mixture = Mixture::new(
+        dim,
+        vec![0.5, 1.0],
+        vec![2.0, 1.0],
+        vec![0.5, 0.5],
+        0.0,
+        vec![0.7; 4],
+        vec![1.0; 4],
+        vec![1.0; 4],
+    )
+    .unwrap();
+    let config = DsmcConfig {
+        particles,
+        seed: 1,
+        initial_temperatures: vec![10.0, 10.0],
+        sample_interval: 1e30,
+        histogram_bins: 1,
+        histogram_max_speed: 6.0,
+        histogram_from_collisions: u64::MAX,
+    };
+    let mut dsmc = Dsmc::new(&mixture, &config).unwrap();
+    // Relax first, then time.
+    let warm = (particles as f64 * 2.0) as u64;
+    dsmc.advance(warm, f64::INFINITY);
+    let target = warm + (particles as f64 * per_particle / 2.0) as u64;
+    let (c0, k0) = (dsmc.total_collisions(), dsmc.candidates());
+    let clock = Instant::now();
+    let cpu_start = cpu_seconds();
+    dsmc.advance(target, f64::INFINITY);
+    let wall = clock.elapsed().as_secs_f64();
+    let seconds = match (cpu_start, cpu_seconds()) {
+        (Some(a), Some(b)) => b - a,
+        _ => wall,
+    };
+    println!("cpu {seconds:.3} s, wall {wall:.3} s");
+    let done = (dsmc.total_collisions() - c0) as f64;
+    println!(
+        "d={dim} N={particles}: {:.3e} collisions/s, {:.1} ns/collision, acceptance {:.3}",
+        done / seconds,
+        1e9 * seconds / done,
+        done / (dsmc.candidates() - k0) as f64
+    );
+}

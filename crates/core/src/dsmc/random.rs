@@ -1,0 +1,243 @@
+//! Random variates for the DSMC engine, built from raw 64-bit words with IEEE-754 basic
+//! operations only (+, −, ×, ÷, √, all correctly rounded), so that a seed gives bit-identical
+//! runs on every platform. The platform `ln`/`exp`/`cos` of libm are deliberately not used.
+
+use rand::Rng;
+
+/// `2^-64`, to turn a 64-bit word into a fraction of [0, 1).
+const TWO_POW_M64: f64 = 1.0 / 18_446_744_073_709_551_616.0;
+/// `2^-53`.
+const TWO_POW_M53: f64 = 1.0 / 9_007_199_254_740_992.0;
+/// `2^-31`.
+const TWO_POW_M31: f64 = 1.0 / 2_147_483_648.0;
+
+/// A uniform index in `0..n` and an (almost) independent uniform fraction in [0, 1) from one
+/// 64-bit word, by Lemire's multiply-high: `r·n = index·2^64 + low`.
+///
+/// The index is uniform up to a relative bias `n/2^64` (< 1e-12 for any particle count used
+/// here); given the index, `low/2^64` is uniform on a grid of spacing `n/2^64`, which is the
+/// precision of the acceptance tests it serves.
+#[inline(always)]
+pub fn index_and_fraction(word: u64, n: u64) -> (usize, f64) {
+    let product = (word as u128) * (n as u128);
+    ((product >> 64) as usize, (product as u64) as f64 * TWO_POW_M64)
+}
+
+/// An exactly uniform index in `0..n` from 32 random bits (Lemire's method with rejection),
+/// or `None` (probability below `n/2^32`) when the caller must draw again.
+#[inline(always)]
+pub fn uniform_index_32(word: u32, n: u32) -> Option<u32> {
+    let product = word as u64 * n as u64;
+    let low = product as u32;
+    if low < n {
+        let threshold = n.wrapping_neg() % n;
+        if low < threshold {
+            return None;
+        }
+    }
+    Some((product >> 32) as u32)
+}
+
+/// Uniform in [0, 1) with 53 random bits.
+#[inline(always)]
+pub fn unit_fraction(word: u64) -> f64 {
+    (word >> 11) as f64 * TWO_POW_M53
+}
+
+/// Uniform in [−1, 1) with 53 random bits.
+#[inline(always)]
+pub fn signed_fraction(word: u64) -> f64 {
+    2.0 * unit_fraction(word) - 1.0
+}
+
+/// Two uniforms in [−1, 1) with 32 random bits each (resolution 2^-31).
+#[inline(always)]
+fn signed_pair(word: u64) -> (f64, f64) {
+    ((word >> 32) as f64 * TWO_POW_M31 - 1.0, (word & 0xffff_ffff) as f64 * TWO_POW_M31 - 1.0)
+}
+
+/// Natural logarithm of a positive normal `x`, to about one ulp, with basic operations only:
+/// `x = 2^e m` with `m ∈ [√½, √2)`, `ln m = 2 atanh z`, `z = (m−1)/(m+1)`, `|z| ≤ 0.172`,
+/// summed to `z^23` (truncation below 1e-19 relative).
+pub fn ln(x: f64) -> f64 {
+    debug_assert!(x > 0.0 && x.is_normal());
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-01; // 0x3fe62e42fee00000: e·LN2_HI exact
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    let bits = x.to_bits();
+    let mut exponent = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let mut mantissa = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    if mantissa > std::f64::consts::SQRT_2 {
+        mantissa *= 0.5;
+        exponent += 1;
+    }
+    let z = (mantissa - 1.0) / (mantissa + 1.0);
+    let z2 = z * z;
+    // Horner form of Σ_{k=0}^{11} z^{2k}/(2k+1).
+    const INVERSE_ODD: [f64; 12] = [
+        1.0,
+        1.0 / 3.0,
+        1.0 / 5.0,
+        1.0 / 7.0,
+        1.0 / 9.0,
+        1.0 / 11.0,
+        1.0 / 13.0,
+        1.0 / 15.0,
+        1.0 / 17.0,
+        1.0 / 19.0,
+        1.0 / 21.0,
+        1.0 / 23.0,
+    ];
+    let mut series = INVERSE_ODD[11];
+    for k in (0..11).rev() {
+        series = series * z2 + INVERSE_ODD[k];
+    }
+    let e = exponent as f64;
+    e * LN2_HI + (2.0 * z * series + e * LN2_LO)
+}
+
+/// Two independent standard normal variates (Marsaglia's polar method).
+pub fn standard_normal_pair<R: Rng>(rng: &mut R) -> (f64, f64) {
+    loop {
+        let u = signed_fraction(rng.next_u64());
+        let v = signed_fraction(rng.next_u64());
+        let s = u * u + v * v;
+        if s < 1.0 && s > 0.0 {
+            let factor = (-2.0 * ln(s) / s).sqrt();
+            return (u * factor, v * factor);
+        }
+    }
+}
+
+/// A unit vector `ŝ` with density `(ŝ·ĝ) Θ(ŝ·ĝ) / B_1` on the unit sphere (the collision-normal
+/// distribution of hard spheres with relative velocity `g`), `B_1 = π^{(d−1)/2}/Γ((d+1)/2)`.
+///
+/// `g_norm` must be `|g| > 0`. Exact for both dimensions:
+/// - d = 2: `ŝ = √(1−t²) ĝ + t ĝ⊥` with `t = sin ψ` uniform in (−1, 1): the density of the
+///   angle ψ to ĝ is then `cos ψ / 2` on (−π/2, π/2).
+/// - d = 3: `ŝ = (ĝ + w)/|ĝ + w|` with `w` uniform on the unit sphere: the point ĝ + w lies on
+///   the sphere of radius 1 about ĝ, whose polar angle θ about ĝ obeys `cos²θ = (1 + ĝ·w)/2`,
+///   uniform in (0, 1), which is the cosine-weighted hemisphere. `w` from Marsaglia's disk
+///   method; no trigonometric function is evaluated.
+#[inline(always)]
+pub fn collision_normal<const D: usize, R: Rng>(g: &[f64; D], g_norm: f64, rng: &mut R) -> [f64; D] {
+    let mut s_hat = [0.0; D];
+    if D == 2 {
+        let inverse = 1.0 / g_norm;
+        let t = signed_fraction(rng.next_u64());
+        let c = (1.0 - t * t).sqrt() * inverse;
+        let t = t * inverse;
+        s_hat[0] = c * g[0] - t * g[1];
+        s_hat[1] = c * g[1] + t * g[0];
+    } else {
+        loop {
+            let (x1, x2) = signed_pair(rng.next_u64());
+            let r2 = x1 * x1 + x2 * x2;
+            if r2 >= 1.0 {
+                continue;
+            }
+            let root = 2.0 * (1.0 - r2).sqrt();
+            // The unnormalised direction g + |g| w.
+            let w = [x1 * root, x2 * root, 1.0 - 2.0 * r2];
+            let mut norm2 = 0.0;
+            for k in 0..D {
+                s_hat[k] = g[k] + g_norm * w[k];
+                norm2 += s_hat[k] * s_hat[k];
+            }
+            // w = −ĝ (to round-off) leaves no direction; it has probability ~1e-18.
+            if !(norm2 > 1e-24 * g_norm * g_norm) {
+                continue;
+            }
+            let inverse = 1.0 / norm2.sqrt();
+            for c in s_hat.iter_mut() {
+                *c *= inverse;
+            }
+            break;
+        }
+    }
+    s_hat
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    #[test]
+    fn ln_matches_std_to_an_ulp_or_two() {
+        let mut x = 1e-300_f64;
+        while x < 1e300 {
+            for m in [1.0, 1.1, 1.3, 1.41, 1.42, 1.7, 1.999] {
+                let y = x * m;
+                let reference = y.ln();
+                assert!((ln(y) - reference).abs() <= 4.0 * f64::EPSILON * reference.abs().max(1.0), "{y}");
+            }
+            x *= 1.37e7;
+        }
+        assert_eq!(ln(1.0), 0.0);
+    }
+
+    #[test]
+    fn normal_pairs_have_unit_variance_and_gaussian_fourth_moment() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
+        let n = 200_000;
+        let (mut m2, mut m4) = (0.0, 0.0);
+        for _ in 0..n {
+            let (a, b) = standard_normal_pair(&mut rng);
+            m2 += a * a + b * b;
+            m4 += a.powi(4) + b.powi(4);
+        }
+        let samples = 2.0 * n as f64;
+        // Standard errors: sqrt(2/n) for ⟨x²⟩, sqrt(96/n) for ⟨x⁴⟩.
+        assert!((m2 / samples - 1.0).abs() < 5.0 * (2.0 / samples).sqrt());
+        assert!((m4 / samples - 3.0).abs() < 5.0 * (96.0 / samples).sqrt());
+    }
+
+    fn check_cosine_law<const D: usize>() {
+        // ⟨(ŝ·ĝ)^k⟩ over the density (ŝ·ĝ)Θ/B_1 is B_{k+1}/B_1, B_k = π^{(d−1)/2} Γ((k+1)/2)/Γ((k+d)/2):
+        // d=2: ⟨cos⟩ = π/4, ⟨cos²⟩ = 2/3; d=3: ⟨cos⟩ = 2/3, ⟨cos²⟩ = 1/2.
+        let (first, second) = if D == 2 { (std::f64::consts::PI / 4.0, 2.0 / 3.0) } else { (2.0 / 3.0, 0.5) };
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        let n = 400_000;
+        let (mut m1, mut m2, mut worst_norm, mut negative) = (0.0, 0.0, 0.0_f64, 0);
+        let mut transverse = [0.0; D];
+        for trial in 0..n {
+            let mut g = [0.0; D];
+            for (k, c) in g.iter_mut().enumerate() {
+                *c = ((trial * 7 + k * 3) % 11) as f64 - 5.0 + 0.25;
+            }
+            let g_norm = g.iter().map(|c| c * c).sum::<f64>().sqrt();
+            let s = collision_normal::<D, _>(&g, g_norm, &mut rng);
+            let norm = s.iter().map(|c| c * c).sum::<f64>().sqrt();
+            worst_norm = worst_norm.max((norm - 1.0).abs());
+            let cos: f64 = s.iter().zip(&g).map(|(a, b)| a * b).sum::<f64>() / g_norm;
+            if cos < 0.0 {
+                negative += 1;
+            }
+            m1 += cos;
+            m2 += cos * cos;
+            for k in 0..D {
+                transverse[k] += s[k] - cos * g[k] / g_norm;
+            }
+        }
+        let n = n as f64;
+        assert!(worst_norm < 4.0 * f64::EPSILON, "ŝ not unit: {worst_norm}");
+        assert_eq!(negative, 0);
+        // Standard deviations of cos and cos² are below 0.3: 5σ bounds.
+        assert!((m1 / n - first).abs() < 5.0 * 0.3 / n.sqrt(), "⟨cos⟩ = {}", m1 / n);
+        assert!((m2 / n - second).abs() < 5.0 * 0.3 / n.sqrt(), "⟨cos²⟩ = {}", m2 / n);
+        for t in transverse {
+            assert!((t / n).abs() < 5.0 / n.sqrt(), "transverse mean {}", t / n);
+        }
+    }
+
+    #[test]
+    fn collision_normals_follow_the_cosine_law_2d() {
+        check_cosine_law::<2>();
+    }
+
+    #[test]
+    fn collision_normals_follow_the_cosine_law_3d() {
+        check_cosine_law::<3>();
+    }
+}

@@ -1,0 +1,225 @@
+//! The DSMC engine against exact properties of the homogeneous Enskog process it simulates.
+
+use deltamix_core::dsmc::{b1, collision_density, Dsmc, DsmcConfig, Stop};
+use deltamix_core::mixture::Mixture;
+
+/// A binary mixture with a common α and Δ.
+fn binary(dim: usize, masses: [f64; 2], diameters: [f64; 2], phi: f64, alpha: f64, delta: f64, chi: [f64; 3]) -> Mixture {
+    Mixture::new(
+        dim,
+        masses.to_vec(),
+        diameters.to_vec(),
+        vec![0.5, 0.5],
+        phi,
+        vec![alpha; 4],
+        vec![delta; 4],
+        vec![chi[0], chi[1], chi[1], chi[2]],
+    )
+    .unwrap()
+}
+
+fn config(particles: usize, seed: u64, temperatures: Vec<f64>, sample_interval: f64) -> DsmcConfig {
+    DsmcConfig {
+        particles,
+        seed,
+        initial_temperatures: temperatures,
+        sample_interval,
+        histogram_bins: 60,
+        histogram_max_speed: 6.0,
+        histogram_from_collisions: 0,
+    }
+}
+
+fn momentum_scale(dsmc: &Dsmc, masses: &[f64]) -> f64 {
+    let v = dsmc.velocities_flat();
+    let d = dsmc.dim();
+    dsmc.species_of()
+        .iter()
+        .enumerate()
+        .map(|(p, &i)| masses[i as usize] * v[p * d..(p + 1) * d].iter().map(|c| c * c).sum::<f64>().sqrt())
+        .sum()
+}
+
+#[test]
+fn momentum_is_conserved_to_round_off() {
+    for dim in [2, 3] {
+        let mixture = binary(dim, [1.0, 7.0], [1.0, 2.0], 0.0, 0.6, 1.0, [1.0; 3]);
+        let mut dsmc = Dsmc::new(&mixture, &config(4000, 3, vec![1.0, 3.0], 0.5)).unwrap();
+        let initial = dsmc.total_momentum();
+        let scale = momentum_scale(&dsmc, &mixture.masses);
+        // The initial state has zero total momentum up to the rounding of the subtraction.
+        assert!(initial.iter().all(|p| p.abs() < 1e-12 * scale), "initial momentum {initial:?}");
+        assert_eq!(dsmc.advance(400_000, f64::INFINITY), Stop::Collisions);
+        let scale = scale.max(momentum_scale(&dsmc, &mixture.masses));
+        for p in dsmc.total_momentum() {
+            // 2·10⁵ collisions, each changing momentum by a few ulps of m|v|: a random walk.
+            assert!(p.abs() < 1e-11 * scale, "d={dim}: total momentum {p} vs scale {scale}");
+        }
+    }
+}
+
+#[test]
+fn a_seed_gives_the_same_run_however_it_is_cut() {
+    let mixture = binary(3, [0.5, 1.0], [2.0, 1.0], 0.1, 0.8, 0.5, [1.3, 1.2, 1.1]);
+    let setup = config(3000, 42, vec![0.4, 0.9], 0.05);
+    let mut whole = Dsmc::new(&mixture, &setup).unwrap();
+    whole.advance(60_000, f64::INFINITY);
+    let mut pieces = Dsmc::new(&mixture, &setup).unwrap();
+    for limit in [1, 7, 5_000, 5_001, 33_333, 60_000] {
+        pieces.advance(limit, f64::INFINITY);
+    }
+    // Also cut by time limits: stopping before an event changes nothing either.
+    let mut timed = Dsmc::new(&mixture, &setup).unwrap();
+    let mut t = 0.0;
+    while timed.total_collisions() < 60_000 {
+        t += 0.013;
+        timed.advance(60_000, t);
+    }
+    for other in [&pieces, &timed] {
+        assert_eq!(whole.velocities_flat(), other.velocities_flat());
+        assert_eq!(whole.time(), other.time());
+        assert_eq!(whole.collisions(), other.collisions());
+        assert_eq!(whole.samples(), other.samples());
+    }
+    let mut other_seed = Dsmc::new(&mixture, &config(3000, 43, vec![0.4, 0.9], 0.05)).unwrap();
+    other_seed.advance(60_000, f64::INFINITY);
+    assert_ne!(whole.velocities_flat(), other_seed.velocities_flat());
+}
+
+/// The engine's defining property: between t and t + dt, the pairs (a ∈ i, b ∈ j) collide
+/// κ_ij Σ|g_ab| dt times on average, κ_ij = χ_ij σ_ij^{d−1} B_1 n/N (× N_i/(N_i−1) for
+/// i = j). Checked by integrating the exact pair sum over the run, for a driven inelastic
+/// mixture with φ > 0 and unequal χ_ij. Few particles, so that the N_i/(N_i−1) factor (5%)
+/// is resolved and the pair sum can be evaluated every fifth of a collision.
+#[test]
+fn collisions_happen_at_the_enskog_rate_of_every_pair() {
+    for dim in [2, 3] {
+        let mixture = binary(dim, [1.0, 4.0], [1.0, 1.6], 0.2, 0.5, 0.7, [1.5, 1.3, 1.9]);
+        let n = 40;
+        let mut dsmc = Dsmc::new(&mixture, &config(n, 7, vec![0.2, 2.0], 1e9)).unwrap();
+        let counts = dsmc.species_counts();
+        let density = collision_density(&mixture);
+        let kappa = |i: usize, j: usize| {
+            let base = mixture.chi_ij(i, j) * mixture.sigma_ij(i, j).powi(dim as i32 - 1) * b1(dim) * density / n as f64;
+            if i == j { base * counts[i] as f64 / (counts[i] - 1) as f64 } else { base }
+        };
+        // Expected collision rates per pair type, κ_ij Σ_{pairs} |g|, from the velocities.
+        let rates = |dsmc: &Dsmc| {
+            let v = dsmc.velocities_flat();
+            let kinds = dsmc.species_of();
+            let mut rates = [0.0; 4];
+            for a in 0..n {
+                for b in a + 1..n {
+                    let g: f64 = (0..dim).map(|k| (v[a * dim + k] - v[b * dim + k]).powi(2)).sum::<f64>().sqrt();
+                    let (i, j) = (kinds[a] as usize, kinds[b] as usize);
+                    rates[i.min(j) * 2 + i.max(j)] += kappa(i.min(j), i.max(j)) * g;
+                }
+            }
+            rates
+        };
+        let mut expected = [0.0; 4];
+        let mut previous = rates(&dsmc);
+        let mut t = 0.0;
+        while dsmc.total_collisions() < 100_000 {
+            // A time step worth 0.2 expected collisions; trapezoidal rule.
+            let dt = 0.2 / previous.iter().sum::<f64>();
+            t += dt;
+            assert_eq!(dsmc.advance(u64::MAX, t), Stop::Time);
+            let current = rates(&dsmc);
+            for k in [0, 1, 3] {
+                expected[k] += 0.5 * (previous[k] + current[k]) * dt;
+            }
+            previous = current;
+        }
+        let counted = dsmc.collisions();
+        for k in [0, 1, 3] {
+            let (observed, mean) = (counted[k] as f64, expected[k]);
+            eprintln!("d={dim}, pair {k}: {observed} collisions, expected {mean:.1} ± {:.1}", mean.sqrt());
+            // Poisson counting error.
+            assert!(
+                (observed - mean).abs() < 5.0 * mean.sqrt(),
+                "d={dim}, pair {k}: {observed} collisions, expected {mean:.1} ± {:.1}",
+                mean.sqrt()
+            );
+            assert!(mean > 1.5e4, "the test needs many collisions, has {mean}");
+        }
+    }
+}
+
+/// Mean and standard error from 10 block means (the samples are correlated over a few).
+fn mean_and_error(values: &[f64]) -> (f64, f64) {
+    let blocks = 10;
+    let size = values.len() / blocks;
+    let means: Vec<f64> = (0..blocks).map(|b| values[b * size..(b + 1) * size].iter().sum::<f64>() / size as f64).collect();
+    let mean = means.iter().sum::<f64>() / blocks as f64;
+    let variance = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (blocks - 1) as f64;
+    (mean, (variance / blocks as f64).sqrt())
+}
+
+
+#[test]
+fn elastic_mixtures_relax_to_equipartition_and_maxwellians() {
+    for dim in [2, 3] {
+        // m1/m2 = 10, α = 1, Δ = 0, started far from equipartition.
+        let mixture = binary(dim, [10.0, 1.0], [1.0, 1.0], 0.0, 1.0, 0.0, [1.0; 3]);
+        let n = 20_000;
+        // About 1.2 collisions per particle between samples (n = 1, ⟨g⟩ ≈ 2 at T ≈ 1.6); the second
+        // half of the run (400 per particle) is averaged in 10 blocks of 20 collisions per particle.
+        let mut dsmc = Dsmc::new(&mixture, &config(n, 11, vec![3.0, 0.3], 0.2)).unwrap();
+        dsmc.advance(n as u64 * 400, f64::INFINITY);
+        let samples = dsmc.samples();
+        let s = 2;
+        let rows = samples.len();
+        assert!(rows > 100, "{rows} samples");
+        let start = rows / 2;
+        let ratio: Vec<f64> = (start..rows)
+            .map(|r| samples.partial_temperatures[r * s] / samples.partial_temperatures[r * s + 1])
+            .collect();
+        let (mean, error) = mean_and_error(&ratio);
+        eprintln!("d={dim}: T1/T2 = {mean:.5} ± {error:.5}");
+        assert!((mean - 1.0).abs() < 4.0 * error, "d={dim}: T1/T2 = {mean} ± {error}");
+        assert!(error < 0.01, "d={dim}: T1/T2 error {error}");
+        for i in 0..s {
+            let kurtosis: Vec<f64> = (start..rows).map(|r| samples.kurtosis[r * s + i]).collect();
+            let (mean, error) = mean_and_error(&kurtosis);
+            eprintln!("d={dim}: κ_{i} = {mean:.5} ± {error:.5}");
+            assert!(mean.abs() < 4.0 * error, "d={dim}: κ_{i} = {mean} ± {error}");
+        }
+        // Initially T1/T2 = 10: the relaxation happened.
+        assert!((samples.partial_temperatures[0] / samples.partial_temperatures[1] - 10.0).abs() < 0.5);
+    }
+}
+
+#[test]
+fn refuses_set_ups_it_cannot_run() {
+    let mixture = binary(2, [1.0, 2.0], [1.0, 1.0], 0.0, 0.9, 1.0, [1.0; 3]);
+    let good = config(100, 1, vec![1.0, 1.0], 0.1);
+    let cases: Vec<(DsmcConfig, &str)> = vec![
+        (DsmcConfig { particles: 1, ..good.clone() }, "particles"),
+        (DsmcConfig { initial_temperatures: vec![1.0], ..good.clone() }, "initial_temperatures"),
+        (DsmcConfig { initial_temperatures: vec![1.0, 0.0], ..good.clone() }, "initial_temperatures"),
+        (DsmcConfig { sample_interval: 0.0, ..good.clone() }, "sample_interval"),
+        (DsmcConfig { histogram_bins: 0, ..good.clone() }, "histogram_bins"),
+    ];
+    for (bad, field) in cases {
+        let error = Dsmc::new(&mixture, &bad).unwrap_err();
+        assert!(error.0.starts_with(field), "{error}");
+    }
+    let lopsided = Mixture::new(2, vec![1.0, 1.0], vec![1.0, 1.0], vec![0.999, 0.001], 0.0, vec![1.0; 4], vec![0.0; 4], vec![1.0; 4]).unwrap();
+    assert!(Dsmc::new(&lopsided, &good).unwrap_err().0.starts_with("particles"));
+}
+
+#[test]
+fn histograms_count_every_particle_of_every_histogram_sample() {
+    let mixture = binary(3, [1.0, 3.0], [1.0, 1.0], 0.0, 0.9, 1.0, [1.0; 3]);
+    let mut dsmc = Dsmc::new(&mixture, &config(1000, 5, vec![1.0, 1.0], 0.2)).unwrap();
+    dsmc.advance(20_000, f64::INFINITY);
+    let histograms = dsmc.speed_histograms();
+    let counts = dsmc.species_counts();
+    assert_eq!(histograms.samples as usize, dsmc.samples().len());
+    for i in 0..2 {
+        let total: u64 = histograms.counts[i * 60..(i + 1) * 60].iter().sum::<u64>() + histograms.overflow[i];
+        assert_eq!(total, histograms.samples * counts[i] as u64);
+    }
+    assert_eq!(histograms.edges.len(), 61);
+}
