@@ -1,6 +1,6 @@
 """Type stubs of the compiled core (crates/py). Reduced units as in deltamix.system."""
 
-from typing import Tuple
+from typing import List, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -20,3 +20,55 @@ def collide(
     """Δ-model rule (eqs. 1.1–1.2) on n pairs: arrays of shape (n, d), d = 2 or 3; `s_hat` unit
     vectors from particle 1 to particle 2. Returns the post-collisional (v1', v2'), or with
     `restitute=True` the pre-collisional velocities of eqs. 1.6–1.7."""
+
+class Dsmc:
+    """DSMC of the homogeneous Enskog equation (crates/core/src/dsmc.rs; driven by deltamix.dsmc).
+    Mixture arguments as in `System.core_arguments()`; velocities/temperatures in system units."""
+
+    def __init__(
+        self,
+        dim: int,
+        masses: List[float],
+        diameters: List[float],
+        fractions: List[float],
+        phi: float,
+        alpha: List[float],
+        delta: List[float],
+        chi: List[float],
+        particles: int,
+        seed: int,
+        initial_temperatures: List[float],
+        sample_interval: float,
+        histogram_bins: int = 120,
+        histogram_max_speed: float = 6.0,
+        histogram_from_collisions: int = 0,
+    ) -> None: ...
+    def advance(self, collision_limit: int, time_limit: float = ..., chunk: int = ...) -> Tuple[str, bool]:
+        """Runs (GIL released) until `collision_limit` collisions in total or `time_limit`; returns
+        (stop, interrupted), stop in "collisions", "time", "stalled", "interrupted" (Ctrl-C)."""
+    @property
+    def collisions(self) -> int: ...
+    @property
+    def candidates(self) -> int: ...
+    @property
+    def time(self) -> float: ...
+    @property
+    def particles(self) -> int: ...
+    @property
+    def dim(self) -> int: ...
+    @property
+    def species_counts(self) -> List[int]: ...
+    @property
+    def density(self) -> float: ...
+    @property
+    def bytes_per_particle(self) -> int: ...
+    def pair_collisions(self) -> npt.NDArray[np.uint64]: ...
+    def take_samples(
+        self,
+    ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.uint64]]:
+        """(time (n,), T_i (n, s), kurtosis (n, s), cumulative collisions per pair (n, s, s)) since the last call."""
+    def velocities(self) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.uint32]]: ...
+    def total_momentum(self) -> npt.NDArray[np.float64]: ...
+    def speed_histograms(
+        self,
+    ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.uint64], npt.NDArray[np.uint64], int]: ...

@@ -203,8 +203,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     theory_parser.set_defaults(handler=command_theory)
 
-    from . import reproduce
+    from . import dsmc, reproduce
 
+    dsmc.add_command(commands)
     reproduce.add_command(commands)
     return parser
 
@@ -225,4 +226,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # `python -m deltamix.cli` runs this file as __main__, a second copy of the module: use the
+    # package's copy, whose UsageError is the one the command modules (dsmc, reproduce) raise.
+    from deltamix.cli import main as _package_main
+
+    sys.exit(_package_main())

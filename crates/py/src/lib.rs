@@ -2,11 +2,13 @@
 
 use pyo3::prelude::*;
 
+mod dsmc;
 mod rule;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     rule::register(m)?;
+    dsmc::register(m)?;
     Ok(())
 }

@@ -1,0 +1,200 @@
+//! The DSMC engine (deltamix_core::dsmc), exposed as the class `deltamix._core.Dsmc`:
+//! numbers and numpy arrays in and out, runs with the GIL released, Ctrl-C honoured between
+//! chunks of collisions. Everything physical lives in the core crate.
+
+use deltamix_core::dsmc::{Dsmc, DsmcConfig, Stop};
+use deltamix_core::mixture::Mixture;
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+/// A DSMC run of the homogeneous Enskog equation (see `deltamix.dsmc` for the method).
+#[pyclass(name = "Dsmc", module = "deltamix._core")]
+pub struct PyDsmc {
+    inner: Dsmc,
+}
+
+fn shape_error(error: numpy::ndarray::ShapeError) -> PyErr {
+    PyValueError::new_err(format!("internal shape error: {error}"))
+}
+
+#[pymethods]
+impl PyDsmc {
+    /// Builds the initial state. The mixture arguments are those of
+    /// `System.core_arguments()` (row-major s×s matrices); see `deltamix_core::dsmc::DsmcConfig`
+    /// for the rest. Raises ValueError naming the field for an impossible set-up.
+    #[new]
+    #[pyo3(signature = (dim, masses, diameters, fractions, phi, alpha, delta, chi, particles, seed,
+                        initial_temperatures, sample_interval, histogram_bins=120, histogram_max_speed=6.0,
+                        histogram_from_collisions=0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        dim: usize,
+        masses: Vec<f64>,
+        diameters: Vec<f64>,
+        fractions: Vec<f64>,
+        phi: f64,
+        alpha: Vec<f64>,
+        delta: Vec<f64>,
+        chi: Vec<f64>,
+        particles: usize,
+        seed: u64,
+        initial_temperatures: Vec<f64>,
+        sample_interval: f64,
+        histogram_bins: usize,
+        histogram_max_speed: f64,
+        histogram_from_collisions: u64,
+    ) -> PyResult<Self> {
+        let mixture = Mixture::new(dim, masses, diameters, fractions, phi, alpha, delta, chi)
+            .map_err(|e| PyValueError::new_err(e.0))?;
+        let config = DsmcConfig {
+            particles,
+            seed,
+            initial_temperatures,
+            sample_interval,
+            histogram_bins,
+            histogram_max_speed,
+            histogram_from_collisions,
+        };
+        let inner = Dsmc::new(&mixture, &config).map_err(|e| PyValueError::new_err(e.0))?;
+        Ok(PyDsmc { inner })
+    }
+
+    /// Runs until `collision_limit` collisions in total are done, or the next event would fall
+    /// after `time_limit`, in chunks of `chunk` collisions without the GIL; between chunks a
+    /// pending signal is handled (Ctrl-C stops the run there: the run stays valid and can be
+    /// continued). Returns `(stop, interrupted)` with `stop` one of "collisions", "time",
+    /// "stalled" (no collision can happen any more) or "interrupted".
+    #[pyo3(signature = (collision_limit, time_limit=f64::INFINITY, chunk=1 << 20))]
+    fn advance(&mut self, py: Python<'_>, collision_limit: u64, time_limit: f64, chunk: u64) -> PyResult<(String, bool)> {
+        let chunk = chunk.max(1);
+        loop {
+            let target = collision_limit.min(self.inner.total_collisions().saturating_add(chunk));
+            let inner = &mut self.inner;
+            let stop = py.detach(|| inner.advance(target, time_limit));
+            match stop {
+                Stop::Time => return Ok(("time".into(), false)),
+                Stop::Stalled => return Ok(("stalled".into(), false)),
+                Stop::Collisions if target >= collision_limit => return Ok(("collisions".into(), false)),
+                Stop::Collisions => {
+                    if py.check_signals().is_err() {
+                        // The KeyboardInterrupt (or another signal handler's error) is consumed:
+                        // the caller is told the run was interrupted and keeps what was done.
+                        return Ok(("interrupted".into(), true));
+                    }
+                }
+            }
+        }
+    }
+
+    /// Total collisions done.
+    #[getter]
+    fn collisions(&self) -> u64 {
+        self.inner.total_collisions()
+    }
+
+    /// Majorant candidates drawn (accepted or not).
+    #[getter]
+    fn candidates(&self) -> u64 {
+        self.inner.candidates()
+    }
+
+    /// Current time (that of the last majorant event), in the system's time unit.
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time()
+    }
+
+    #[getter]
+    fn particles(&self) -> usize {
+        self.inner.particles()
+    }
+
+    #[getter]
+    fn dim(&self) -> usize {
+        self.inner.dim()
+    }
+
+    /// Particles per species, N_i.
+    #[getter]
+    fn species_counts(&self) -> Vec<usize> {
+        self.inner.species_counts()
+    }
+
+    /// The number density n the collision rates use (1 when φ = 0).
+    #[getter]
+    fn density(&self) -> f64 {
+        self.inner.density()
+    }
+
+    #[getter]
+    fn bytes_per_particle(&self) -> usize {
+        self.inner.bytes_per_particle()
+    }
+
+    /// Collisions per species pair so far, shape (s, s), upper triangle (i ≤ j).
+    fn pair_collisions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<u64>>> {
+        let s = self.inner.species();
+        Ok(Array2::from_shape_vec((s, s), self.inner.collisions()).map_err(shape_error)?.into_pyarray(py))
+    }
+
+    /// Hands over the samples recorded since the last call: `(time (n,), partial_temperatures
+    /// (n, s), kurtosis (n, s), collisions (n, s, s) cumulative per pair)`.
+    #[allow(clippy::type_complexity)]
+    fn take_samples<'py>(
+        &mut self,
+        py: Python<'py>,
+    ) -> PyResult<(
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray3<u64>>,
+    )> {
+        let s = self.inner.species();
+        let samples = self.inner.take_samples();
+        let n = samples.len();
+        Ok((
+            Array1::from_vec(samples.time).into_pyarray(py),
+            Array2::from_shape_vec((n, s), samples.partial_temperatures).map_err(shape_error)?.into_pyarray(py),
+            Array2::from_shape_vec((n, s), samples.kurtosis).map_err(shape_error)?.into_pyarray(py),
+            Array3::from_shape_vec((n, s, s), samples.collisions).map_err(shape_error)?.into_pyarray(py),
+        ))
+    }
+
+    /// Current velocities (N, d) and species (N,), particles grouped by species.
+    fn velocities<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<u32>>)> {
+        let (n, d) = (self.inner.particles(), self.inner.dim());
+        Ok((
+            Array2::from_shape_vec((n, d), self.inner.velocities_flat()).map_err(shape_error)?.into_pyarray(py),
+            Array1::from_vec(self.inner.species_of()).into_pyarray(py),
+        ))
+    }
+
+    /// Σ m v over all particles, shape (d,).
+    fn total_momentum<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        Array1::from_vec(self.inner.total_momentum()).into_pyarray(py)
+    }
+
+    /// Speed histograms of c = |v|/v_th,i: `(edges (bins+1,), counts (s, bins), overflow (s,),
+    /// samples)`, accumulated over the samples taken from `histogram_from_collisions` on.
+    #[allow(clippy::type_complexity)]
+    fn speed_histograms<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<u64>>, Bound<'py, PyArray1<u64>>, u64)> {
+        let histograms = self.inner.speed_histograms();
+        let (s, bins) = (self.inner.species(), histograms.edges.len() - 1);
+        Ok((
+            Array1::from_vec(histograms.edges).into_pyarray(py),
+            Array2::from_shape_vec((s, bins), histograms.counts).map_err(shape_error)?.into_pyarray(py),
+            Array1::from_vec(histograms.overflow).into_pyarray(py),
+            histograms.samples,
+        ))
+    }
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyDsmc>()?;
+    Ok(())
+}
