@@ -93,7 +93,7 @@ use std::fmt;
 
 pub mod random;
 
-use random::{collision_normal, index_and_fraction, standard_normal_pair, uniform_index_32};
+use random::{collision_normal, index_and_fraction, standard_normal_pair, uniform_index_32, unit_fraction};
 
 /// Error for a DSMC set-up that cannot run, naming the field and the allowed range.
 #[derive(Debug, Clone, PartialEq)]
@@ -270,20 +270,19 @@ struct Batch {
     /// state when their turn comes.
     pending: u64,
     careful: u64,
-    /// How many particle slots of the batch fall in each hash bucket (valid where
-    /// `bucket_epoch` equals `epoch`): a collision whose particles sit alone in their buckets
-    /// cannot concern a later candidate, and needs no scan of the batch.
+    /// How many particle slots of the batch fall in each hash bucket: a collision whose
+    /// particles sit alone in their buckets cannot concern a later candidate, and needs no
+    /// scan of the batch. The first `counted` candidates' slots are counted.
     bucket_count: Vec<u8>,
-    bucket_epoch: Vec<u32>,
-    epoch: u32,
+    counted: usize,
 }
 
-/// Hash buckets of [`Batch`] (a power of two).
-const BUCKETS: usize = 4096;
+/// Hash buckets of [`Batch`] (2¹⁴: with 128 slots a batch, 1% of the collisions scan it).
+const BUCKET_BITS: u32 = 14;
 
 #[inline(always)]
 fn bucket(particle: u32) -> usize {
-    (particle.wrapping_mul(0x9E37_79B1) >> 20) as usize
+    (particle.wrapping_mul(0x9E37_79B1) >> (32 - BUCKET_BITS)) as usize
 }
 
 impl Batch {
@@ -298,30 +297,14 @@ impl Batch {
             time: [0.0; BATCH],
             pending: 0,
             careful: 0,
-            bucket_count: vec![0; BUCKETS],
-            bucket_epoch: vec![0; BUCKETS],
-            epoch: 0,
+            bucket_count: vec![0; 1 << BUCKET_BITS],
+            counted: 0,
         }
-    }
-
-    #[inline(always)]
-    fn count_slot(&mut self, particle: u32) {
-        let h = bucket(particle);
-        if self.bucket_epoch[h] != self.epoch {
-            self.bucket_epoch[h] = self.epoch;
-            self.bucket_count[h] = 0;
-        }
-        self.bucket_count[h] += 1;
     }
 
     #[inline(always)]
     fn slots(&self, particle: u32) -> u8 {
-        let h = bucket(particle);
-        if self.bucket_epoch[h] == self.epoch {
-            self.bucket_count[h]
-        } else {
-            0
-        }
+        self.bucket_count[bucket(particle)]
     }
 
     /// Voids the candidates not yet performed.
@@ -346,9 +329,11 @@ impl Batch {
         const TWO_POW_M32: f64 = 1.0 / 4_294_967_296.0;
         let kind_count = kinds.len() as u64;
         let (mut pending, mut careful) = (0u64, 0u64);
-        self.epoch = self.epoch.wrapping_add(1);
-        if self.epoch == 0 {
-            self.bucket_epoch.iter_mut().for_each(|e| *e = u32::MAX);
+        for k in 0..self.counted {
+            if self.a[k] != UNDRAWN {
+                self.bucket_count[bucket(self.a[k])] = 0;
+                self.bucket_count[bucket(self.b[k])] = 0;
+            }
         }
         let mut t = now;
         for k in 0..BATCH {
@@ -356,10 +341,11 @@ impl Batch {
             self.time[k] = t;
             // The kind (alias table, 32 bits) and the acceptance fraction (32 bits).
             let word = rng.next_u64();
-            self.fraction[k] = (word & 0xffff_ffff) as f64 * TWO_POW_M32;
+            // (Integer to f64 through i64: one instruction on x86-64, unlike u64.)
+            self.fraction[k] = ((word & 0xffff_ffff) as i64) as f64 * TWO_POW_M32;
             let column_product = (word >> 32) * kind_count;
             let column = (column_product >> 32) as usize;
-            let keep = (column_product & 0xffff_ffff) as f64 * TWO_POW_M32 < kinds[column].keep;
+            let keep = ((column_product & 0xffff_ffff) as i64) as f64 * TWO_POW_M32 < kinds[column].keep;
             let index = if keep { column } else { kinds[column].alias };
             self.kind[k] = index as u16;
             let kind = &kinds[index];
@@ -376,8 +362,8 @@ impl Batch {
                 prefetch(&velocities[b]);
                 self.a[k] = a as u32;
                 self.b[k] = b as u32;
-                self.count_slot(a as u32);
-                self.count_slot(b as u32);
+                self.bucket_count[bucket(a as u32)] += 1;
+                self.bucket_count[bucket(b as u32)] += 1;
             }
         }
         for k in 0..BATCH {
@@ -393,6 +379,7 @@ impl Batch {
             careful |= ((accept & tail) as u64) << k;
         }
         self.len = BATCH;
+        self.counted = BATCH;
         self.next = 0;
         self.pending = pending;
         self.careful = careful;
@@ -643,7 +630,7 @@ fn excess_candidate<const D: usize>(
         }
     };
     let s = majorants.len();
-    let u = (rng.next_u64() >> 11) as f64 * (1.0 / 9_007_199_254_740_992.0);
+    let u = unit_fraction(rng.next_u64());
     let j: usize = partner_cumulative[i * s..i * s + s - 1].iter().map(|&edge| (u >= edge) as usize).sum();
     let mj = &majorants[j];
     let first = (rng.next_u64() >> 32) as u32;
@@ -1029,7 +1016,7 @@ impl<const D: usize> DsmcEngine<D> {
 
         // The first candidate of the batch whose time is at or past the stop.
         let stop_of = |batch: &Batch| {
-            (0..batch.len).find(|&q| !(batch.time[q] < sample_time && batch.time[q] <= time_limit)).unwrap_or(batch.len)
+            batch.time[..batch.len].partition_point(|&t| t < sample_time && t <= time_limit)
         };
         let mut stop = stop_of(batch);
         while done < collision_limit {

@@ -4,8 +4,6 @@
 
 use rand::Rng;
 
-/// `2^-64`, to turn a 64-bit word into a fraction of [0, 1).
-const TWO_POW_M64: f64 = 1.0 / 18_446_744_073_709_551_616.0;
 /// `2^-53`.
 const TWO_POW_M53: f64 = 1.0 / 9_007_199_254_740_992.0;
 /// `2^-31`.
@@ -20,7 +18,8 @@ const TWO_POW_M31: f64 = 1.0 / 2_147_483_648.0;
 #[inline(always)]
 pub fn index_and_fraction(word: u64, n: u64) -> (usize, f64) {
     let product = (word as u128) * (n as u128);
-    ((product >> 64) as usize, (product as u64) as f64 * TWO_POW_M64)
+    // Through i64: x86-64 converts signed integers to f64 in one instruction, unsigned ones not.
+    ((product >> 64) as usize, (((product as u64) >> 11) as i64) as f64 * TWO_POW_M53)
 }
 
 /// An exactly uniform index in `0..n` from 32 random bits (Lemire's method with rejection),
@@ -41,7 +40,7 @@ pub fn uniform_index_32(word: u32, n: u32) -> Option<u32> {
 /// Uniform in [0, 1) with 53 random bits.
 #[inline(always)]
 pub fn unit_fraction(word: u64) -> f64 {
-    (word >> 11) as f64 * TWO_POW_M53
+    ((word >> 11) as i64) as f64 * TWO_POW_M53
 }
 
 /// Uniform in [−1, 1) with 53 random bits.
@@ -53,7 +52,7 @@ pub fn signed_fraction(word: u64) -> f64 {
 /// Two uniforms in [−1, 1) with 32 random bits each (resolution 2^-31).
 #[inline(always)]
 fn signed_pair(word: u64) -> (f64, f64) {
-    ((word >> 32) as f64 * TWO_POW_M31 - 1.0, (word & 0xffff_ffff) as f64 * TWO_POW_M31 - 1.0)
+    (((word >> 32) as i64) as f64 * TWO_POW_M31 - 1.0, ((word & 0xffff_ffff) as i64) as f64 * TWO_POW_M31 - 1.0)
 }
 
 /// Natural logarithm of a positive normal `x`, to about one ulp, with basic operations only:
