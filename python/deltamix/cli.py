@@ -333,8 +333,9 @@ def build_parser() -> argparse.ArgumentParser:
     md_parser.add_argument("--gij", metavar="FILE.csv", help="write g_ij(r) (all and approaching pairs) over the averaged window")
     md_parser.set_defaults(handler=command_md)
 
-    from . import reproduce
+    from . import dsmc, reproduce
 
+    dsmc.add_command(commands)
     reproduce.add_command(commands)
     return parser
 
@@ -355,4 +356,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # `python -m deltamix.cli` runs this file as __main__, a second copy of the module: use the
+    # package's copy, whose UsageError is the one the command modules (dsmc, reproduce) raise.
+    from deltamix.cli import main as _package_main
+
+    sys.exit(_package_main())

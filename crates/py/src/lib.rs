@@ -2,6 +2,7 @@
 
 use pyo3::prelude::*;
 
+mod dsmc;
 mod md;
 mod rule;
 
@@ -9,6 +10,7 @@ mod rule;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     rule::register(m)?;
+    dsmc::register(m)?;
     md::register(m)?;
     Ok(())
 }
