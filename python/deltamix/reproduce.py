@@ -286,7 +286,8 @@ class SimulationPoint:
 
 
 def _initial_temperatures(system: System) -> List[float]:
-    """The theory's steady T_i, in the system's units, as the runs' starting point."""
+    """The theory's steady T_i, in the system's units: where the runs start (DSMC at these T_i,
+    MD at their mean), so that the transient is short."""
     state = theory.steady_state(system)
     unit = 0.5 * system.mean_mass * system.delta_scale**2
     return [float(t * unit) for t in state.temperatures]
@@ -297,8 +298,12 @@ def run_spec(system: System, method: str, preset: Preset, **options):
 
     particles = preset.dsmc_particles if method == "dsmc" else preset.md_particles
     collisions = preset.dsmc_collisions_per_particle if method == "dsmc" else preset.md_collisions_per_particle
-    parameters = {"particles": particles, "collisions_per_particle": collisions,
-                  "initial_temperatures": _initial_temperatures(system)}
+    parameters = {"particles": particles, "collisions_per_particle": collisions}
+    temperatures = _initial_temperatures(system)
+    if method == "dsmc":
+        parameters["initial_temperatures"] = temperatures
+    else:  # MD starts at one common temperature: the theory's T = Σ x_i T_i
+        parameters["temperature"] = float(np.dot(system.fractions, temperatures))
     parameters.update(options)
     return RunSpec(system, method, parameters, seed=preset.seed)
 
