@@ -19,7 +19,7 @@ from typing import List, Optional, Sequence
 
 import numpy as np
 
-from . import __version__, theory
+from . import __version__, sonine, theory
 from .system import System, SystemError
 
 EXIT_BAD_INPUT = 2
@@ -113,7 +113,8 @@ def _theory_table(result: theory.SteadyState) -> str:
         lines.append(f"  (1−α)² T*     = {result.scaled_temperature:.10g}")
     if result.T_ratio is not None:
         lines.append(f"  T_1/T_2       = {result.T_ratio:.10g}")
-    lines.append(f"  residual      = {result.residual:.3g}    (max |ζ*_i|; converged: {result.converged})")
+    measured = "max |ζ*_i|, |ξ*_i|" if result.kurtosis is not None else "max |ζ*_i|"
+    lines.append(f"  residual      = {result.residual:.3g}    ({measured}; converged: {result.converged})")
     header = ["species", "mass", "diameter", "x_i", "gamma_i", "T_i/(m̄Δ²/2)"]
     if result.kurtosis is not None:
         header.append("kurtosis_i")
@@ -140,10 +141,18 @@ def _sweep_rows(system: System, name: str, values: np.ndarray, approximation: st
         raise UsageError(f"--vary: {error}") from None
     reasons = [theory.why_no_steady_state(s) for s in systems]
     solvable = [s for s, reason in zip(systems, reasons) if reason is None]
-    if approximation == "maxwellian":
-        solved = iter(theory.steady_states(solvable))
+    if approximation == "sonine":
+        # The Sonine branch can be lost for strongly non-Gaussian mixtures: note those values.
+        states = []
+        indices = [k for k, reason in enumerate(reasons) if reason is None]
+        for index, state in zip(indices, sonine.steady_states(solvable, strict=False)):
+            if isinstance(state, theory.NoSteadyStateError):
+                reasons[index] = str(state).split("; use ")[0]
+            else:
+                states.append(state)
+        solved = iter(states)
     else:
-        solved = iter([theory.steady_state(s, approximation=approximation) for s in solvable])
+        solved = iter(theory.steady_states(solvable, approximation=approximation))
     rows = []
     for value, reason in zip(values, reasons):
         row = {name: float(value), "T_star": None, "scaled_T": None, "T_ratio": None}
@@ -324,8 +333,9 @@ def build_parser() -> argparse.ArgumentParser:
     md_parser.add_argument("--gij", metavar="FILE.csv", help="write g_ij(r) (all and approaching pairs) over the averaged window")
     md_parser.set_defaults(handler=command_md)
 
-    from . import reproduce
+    from . import dsmc, reproduce
 
+    dsmc.add_command(commands)
     reproduce.add_command(commands)
     return parser
 
@@ -346,4 +356,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    # `python -m deltamix.cli` runs this file as __main__, a second copy of the module: use the
+    # package's copy, whose UsageError is the one the command modules (dsmc, reproduce) raise.
+    from deltamix.cli import main as _package_main
+
+    sys.exit(_package_main())

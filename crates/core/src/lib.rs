@@ -10,6 +10,7 @@
 //! The engines never rescale what they are given.
 
 pub mod collision;
+pub mod dsmc;
 pub mod md;
 pub mod mixture;
 pub mod observables;
