@@ -347,3 +347,22 @@ def test_validation_case_three_dense_microsegregation():
     assert steady.T_star - a["T_star"] > 4 * a["T_star_err"]
     assert steady.T_ratio - a["T_ratio"] > 4 * a["T_ratio_err"]
     assert result.extra["homogeneous"] is True
+
+
+@pytest.mark.validation
+@pytest.mark.parametrize("case", ["I", "III"])
+def test_validation_dilute_md_agrees_with_dsmc(case):
+    """φ = 0.002: MD and DSMC of the same system agree within their combined error bars (the
+    paper's Figs. 1–2 and 5–6, where the two are "practically indistinguishable")."""
+    from deltamix import dsmc
+
+    system = case_one(0.002, alpha=0.7, mass_ratio=4.0) if case == "I" else case_three(0.002)
+    by_md = md.run(system, 2000, 2000, seed=21).averages()
+    by_dsmc = dsmc.run(system, 20_000, 400, seed=22).averages()
+    for key in ("T_star", "T_ratio"):
+        combined = math.hypot(by_md[f"{key}_err"], by_dsmc[f"{key}_err"])
+        assert abs(by_md[key] - by_dsmc[key]) < 4 * combined, (key, by_md[key], by_dsmc[key], combined)
+        assert combined < 0.01 * by_dsmc[key]
+    for i in range(2):
+        combined = math.hypot(by_md["kurtosis_err"][i], by_dsmc["kurtosis_err"][i])
+        assert abs(by_md["kurtosis"][i] - by_dsmc["kurtosis"][i]) < 4 * combined
