@@ -1,6 +1,6 @@
 """Type stubs of the compiled core (crates/py). Reduced units as in deltamix.system."""
 
-from typing import List, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -72,3 +72,71 @@ class Dsmc:
     def speed_histograms(
         self,
     ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.uint64], npt.NDArray[np.uint64], int]: ...
+
+class MdSimulation:
+    """Event-driven MD of Δ-model disks/spheres (crates/core/src/md; driven by deltamix.md).
+    Mixture arguments as in `System.core_arguments()`; times in system units; positions in
+    [0, L)^d; arrays (N, d) indexed by a particle id that never changes."""
+
+    def __init__(
+        self,
+        dim: int,
+        masses: List[float],
+        diameters: List[float],
+        fractions: List[float],
+        phi: float,
+        alpha: List[float],
+        delta: List[float],
+        chi: List[float],
+        particles: int,
+        seed: int = 0,
+        temperature: float = 1.0,
+        sample_interval: float = 1.0,
+        placement: str = "auto",
+        melt_collisions_per_particle: float = 50.0,
+        gr_every: int = 10,
+        gr_range: float = 3.0,
+        gr_bins: int = 300,
+        cells_per_particle: float = 0.0,
+    ) -> None: ...
+    @staticmethod
+    def from_bytes(data: bytes) -> "MdSimulation":
+        """Restores `to_bytes()`; ValueError for truncated or foreign data."""
+    def to_bytes(self) -> bytes:
+        """The complete state (particles, clocks, calendar, RNG, accumulators, series)."""
+    def run(self, collisions: Optional[int] = None, time: Optional[float] = None) -> Tuple[int, bool]:
+        """(collisions done, frozen); GIL released; KeyboardInterrupt between chunks on Ctrl-C."""
+    @property
+    def dim(self) -> int: ...
+    @property
+    def particles(self) -> int: ...
+    @property
+    def time(self) -> float: ...
+    @property
+    def collisions(self) -> int: ...
+    @property
+    def events(self) -> int: ...
+    @property
+    def box_length(self) -> float: ...
+    @property
+    def seed(self) -> int: ...
+    @property
+    def sample_interval(self) -> float: ...
+    @property
+    def placement(self) -> str: ...
+    @property
+    def kinetic_energy(self) -> float: ...
+    def config(self) -> Dict[str, Any]: ...
+    def positions(self) -> npt.NDArray[np.float64]: ...
+    def velocities(self) -> npt.NDArray[np.float64]: ...
+    def species(self) -> npt.NDArray[np.uint32]: ...
+    def momentum(self) -> npt.NDArray[np.float64]: ...
+    def pair_collisions(self) -> npt.NDArray[np.uint64]: ...
+    def min_distance_ratio(self) -> Tuple[float, int, int]: ...
+    def check_invariants(self) -> None: ...
+    def series(self) -> Dict[str, npt.NDArray[Any]]:
+        """time (n,), partial_temperatures (n, s), kurtosis (n, s), collisions (n, s, s),
+        compressibility_factor (n,), structure_factor (n, s+1)."""
+    def histograms(self) -> Dict[str, Any]:
+        """range, bins, samples, all / approaching (types, bins) cumulative counts, snapshots."""
+    def same_state(self, other: "MdSimulation") -> bool: ...
