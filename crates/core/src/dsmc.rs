@@ -229,6 +229,16 @@ struct Kind {
     alias: usize,
 }
 
+/// A column of the alias table in the form the event loop uses: draw the column from the top
+/// 32 bits of a word times the number of columns, keep kind `kept` if the low 32 bits of that
+/// product are below `threshold` (= ⌊keep·2³²⌋, an integer test), else take kind `alias`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Column {
+    threshold: u64,
+    kept: u32,
+    alias: u32,
+}
+
 impl Kind {
     fn new(i: usize, j: usize, excess: bool) -> Self {
         Kind {
@@ -275,6 +285,12 @@ struct Batch {
     /// scan of the batch. The first `counted` candidates' slots are counted.
     bucket_count: Vec<u8>,
     counted: usize,
+    /// The buckets of the candidates' particles (0 for excess candidates: counted nowhere).
+    hash_a: [u16; BATCH],
+    hash_b: [u16; BATCH],
+    /// Debug builds: the particles collided since the fill.
+    #[cfg(debug_assertions)]
+    collided: Vec<u32>,
 }
 
 /// Hash buckets of [`Batch`] (2¹⁴: with 128 slots a batch, 1% of the collisions scan it).
@@ -299,6 +315,10 @@ impl Batch {
             careful: 0,
             bucket_count: vec![0; 1 << BUCKET_BITS],
             counted: 0,
+            hash_a: [0; BATCH],
+            hash_b: [0; BATCH],
+            #[cfg(debug_assertions)]
+            collided: Vec::new(),
         }
     }
 
@@ -321,19 +341,18 @@ impl Batch {
     fn fill<const D: usize>(
         &mut self,
         kinds: &[Kind],
+        columns: &[Column],
         velocities: &[[f64; D]],
         now: f64,
         inverse_rate: f64,
         rng: &mut Xoshiro256PlusPlus,
     ) {
         const TWO_POW_M32: f64 = 1.0 / 4_294_967_296.0;
-        let kind_count = kinds.len() as u64;
+        let column_count = columns.len() as u64;
         let (mut pending, mut careful) = (0u64, 0u64);
         for k in 0..self.counted {
-            if self.a[k] != UNDRAWN {
-                self.bucket_count[bucket(self.a[k])] = 0;
-                self.bucket_count[bucket(self.b[k])] = 0;
-            }
+            self.bucket_count[self.hash_a[k] as usize] = 0;
+            self.bucket_count[self.hash_b[k] as usize] = 0;
         }
         let mut t = now;
         for k in 0..BATCH {
@@ -343,35 +362,46 @@ impl Batch {
             let word = rng.next_u64();
             // (Integer to f64 through i64: one instruction on x86-64, unlike u64.)
             self.fraction[k] = ((word & 0xffff_ffff) as i64) as f64 * TWO_POW_M32;
-            let column_product = (word >> 32) * kind_count;
-            let column = (column_product >> 32) as usize;
-            let keep = ((column_product & 0xffff_ffff) as i64) as f64 * TWO_POW_M32 < kinds[column].keep;
-            let index = if keep { column } else { kinds[column].alias };
+            let column_product = (word >> 32) * column_count;
+            let column = &columns[(column_product >> 32) as usize];
+            let index = if (column_product & 0xffff_ffff) < column.threshold { column.kept } else { column.alias };
             self.kind[k] = index as u16;
-            let kind = &kinds[index];
+            let kind = &kinds[index as usize];
             if kind.excess {
                 self.a[k] = UNDRAWN;
                 self.b[k] = UNDRAWN;
+                self.hash_a[k] = 0;
+                self.hash_b[k] = 0;
                 pending |= 1 << k;
                 careful |= 1 << k;
             } else {
                 let word = rng.next_u64();
                 let a = kind.start_i + draw_index(rng, (word >> 32) as u32, kind.count_i);
                 let b = kind.start_j + draw_index(rng, word as u32, kind.count_j);
-                prefetch(&velocities[a]);
-                prefetch(&velocities[b]);
+                prefetch(velocities.as_ptr().wrapping_add(a));
+                prefetch(velocities.as_ptr().wrapping_add(b));
                 self.a[k] = a as u32;
                 self.b[k] = b as u32;
-                self.bucket_count[bucket(a as u32)] += 1;
-                self.bucket_count[bucket(b as u32)] += 1;
+                let (ha, hb) = (bucket(a as u32), bucket(b as u32));
+                self.hash_a[k] = ha as u16;
+                self.hash_b[k] = hb as u16;
+                self.bucket_count[ha] += 1;
+                self.bucket_count[hb] += 1;
             }
         }
+        self.counted = BATCH;
+        #[cfg(debug_assertions)]
+        self.collided.clear();
         for k in 0..BATCH {
             if self.a[k] == UNDRAWN {
                 continue;
             }
             let kind = &kinds[self.kind[k] as usize];
-            let (v1, v2) = (&velocities[self.a[k] as usize], &velocities[self.b[k] as usize]);
+            let (a, b) = (self.a[k] as usize, self.b[k] as usize);
+            debug_assert!(a < velocities.len() && b < velocities.len());
+            // SAFETY: a and b were drawn in `start..start + count` of their species, inside the
+            // particle array.
+            let (v1, v2) = unsafe { (velocities.get_unchecked(a), velocities.get_unchecked(b)) };
             let threshold = self.fraction[k] * (kind.cap_i + kind.cap_j);
             let accept = threshold * threshold < squared(&difference(v1, v2));
             let tail = squared(v1) > kind.cap2_i || squared(v2) > kind.cap2_j;
@@ -379,7 +409,6 @@ impl Batch {
             careful |= ((accept & tail) as u64) << k;
         }
         self.len = BATCH;
-        self.counted = BATCH;
         self.next = 0;
         self.pending = pending;
         self.careful = careful;
@@ -389,8 +418,15 @@ impl Batch {
     /// either must be re-evaluated.
     #[inline(always)]
     fn touched(&mut self, k: usize, a: u32, b: u32) {
-        // Candidate k itself fills one slot of a's bucket and one of b's (two if they share it).
-        let own = if bucket(a) == bucket(b) { 2 } else { 1 };
+        // A bulk candidate k itself fills one slot of a's bucket and one of b's (two if they
+        // share it); an excess candidate, drawn only at its turn, fills none.
+        let own = if self.a[k] == UNDRAWN {
+            0
+        } else if bucket(a) == bucket(b) {
+            2
+        } else {
+            1
+        };
         if self.slots(a) <= own && self.slots(b) <= own {
             return;
         }
@@ -457,6 +493,7 @@ pub struct DsmcEngine<const D: usize> {
     /// Candidate kinds (bulk pairs i ≤ j, then excess per species) with Walker's alias table
     /// over their weights, and the weights.
     kinds: Vec<Kind>,
+    columns: Vec<Column>,
     kind_weights: Vec<f64>,
     /// Row i: cumulative `κ_ij N_j / c_i` over j (entries after the last nonzero are +∞).
     partner_cumulative: Vec<f64>,
@@ -494,12 +531,13 @@ fn difference<const D: usize>(a: &[f64; D], b: &[f64; D]) -> [f64; D] {
     std::array::from_fn(|k| a[k] - b[k])
 }
 
+/// Asks for the cache line at `item` (any address: a prefetch is only a hint).
 #[inline(always)]
-fn prefetch<T>(item: &T) {
+fn prefetch<T>(item: *const T) {
     #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch is a hint; it never faults and has no visible effect.
+    // SAFETY: a prefetch never faults and has no visible effect, whatever the address.
     unsafe {
-        std::arch::x86_64::_mm_prefetch(item as *const T as *const i8, std::arch::x86_64::_MM_HINT_T0);
+        std::arch::x86_64::_mm_prefetch(item as *const i8, std::arch::x86_64::_MM_HINT_T0);
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = item;
@@ -509,6 +547,7 @@ fn prefetch<T>(item: &T) {
 /// excess `c_i Ê_i`) and alias table; `R̂ = Σ weights` and `1/R̂`.
 fn set_kinds(
     kinds: &mut [Kind],
+    columns: &mut [Column],
     weights: &mut [f64],
     majorants: &[SpeciesMajorant],
     kappa: &[f64],
@@ -537,6 +576,7 @@ fn set_kinds(
     build_alias(weights, &mut keep, &mut alias);
     for (k, kind) in kinds.iter_mut().enumerate() {
         (kind.keep, kind.alias) = (keep[k], alias[k]);
+        columns[k] = Column { threshold: (keep[k] * 4_294_967_296.0) as u64, kept: k as u32, alias: alias[k] as u32 };
     }
 }
 
@@ -790,6 +830,7 @@ impl<const D: usize> DsmcEngine<D> {
             majorants,
             kappa,
             kind_weights: vec![0.0; kinds.len()],
+            columns: vec![Column { threshold: 0, kept: 0, alias: 0 }; kinds.len()],
             kinds,
             partner_cumulative,
             class_counts: vec![0; CAP_CLASSES],
@@ -874,6 +915,7 @@ impl<const D: usize> DsmcEngine<D> {
         }
         set_kinds(
             &mut self.kinds,
+            &mut self.columns,
             &mut self.kind_weights,
             &self.majorants,
             &self.kappa,
@@ -986,6 +1028,7 @@ impl<const D: usize> DsmcEngine<D> {
             majorants,
             kappa,
             kinds,
+            columns,
             kind_weights,
             partner_cumulative,
             rate,
@@ -1005,6 +1048,7 @@ impl<const D: usize> DsmcEngine<D> {
         let rules = &rules[..];
         let kappa = &kappa[..];
         let kinds = &mut kinds[..];
+        let columns = &mut columns[..];
         let kind_weights = &mut kind_weights[..];
         let partner_cumulative = &partner_cumulative[..];
         let collisions = &mut collisions[..];
@@ -1021,7 +1065,7 @@ impl<const D: usize> DsmcEngine<D> {
         let mut stop = stop_of(batch);
         while done < collision_limit {
             if batch.next == batch.len {
-                batch.fill(kinds, velocities, now, inverse_r, rng);
+                batch.fill(kinds, columns, velocities, now, inverse_r, rng);
                 stop = stop_of(batch);
             }
             // The next candidate that may collide; the ones before it are rejected.
@@ -1036,6 +1080,17 @@ impl<const D: usize> DsmcEngine<D> {
                 break;
             }
             let last = k.min(batch.len - 1);
+            // Debug builds check the batching: every candidate decided by the batch's own test
+            // (skipped ones, and k if not careful) involves particles untouched since the fill.
+            #[cfg(debug_assertions)]
+            for q in batch.next..=last {
+                if batch.a[q] != UNDRAWN && (q < k || batch.careful & (1 << q) == 0) {
+                    assert!(
+                        !batch.collided.contains(&batch.a[q]) && !batch.collided.contains(&batch.b[q]),
+                        "candidate {q} of the batch was decided on stale velocities"
+                    );
+                }
+            }
             drawn += (last + 1 - batch.next) as u64;
             now = batch.time[last];
             batch.next = last + 1;
@@ -1081,6 +1136,8 @@ impl<const D: usize> DsmcEngine<D> {
             velocities[a] = v1;
             velocities[b] = v2;
             batch.touched(k, a as u32, b as u32);
+            #[cfg(debug_assertions)]
+            batch.collided.extend([a as u32, b as u32]);
             let (new_a2, new_b2) = (squared(&v1), squared(&v2));
             let mut raised = false;
             let (cap2_i, cap2_j) = (majorants[i].cap2, majorants[j].cap2);
@@ -1094,7 +1151,7 @@ impl<const D: usize> DsmcEngine<D> {
             done += 1;
             if raised {
                 // New weights: the candidates drawn with the old ones are void.
-                set_kinds(kinds, kind_weights, majorants, kappa, &mut r, &mut inverse_r);
+                set_kinds(kinds, columns, kind_weights, majorants, kappa, &mut r, &mut inverse_r);
                 batch.discard();
                 stop = 0;
                 if !(r > 0.0 && r.is_finite()) {
