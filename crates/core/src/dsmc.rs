@@ -64,8 +64,15 @@
 //! The acceptance is about 0.35 for Maxwellians in d = 2 (0.4 in d = 3), against ≈ 0.2 for a
 //! single bound `g_max = 2 max|v|`.
 //!
-//! Refreshes (caps, tail lists, sums and `R̂` recomputed from the particles) happen at every
-//! sample and every `N` collisions, both points fixed by the run itself.
+//! Refreshes (caps, tail lists, sums and `R̂` recomputed from the particles) happen every 8
+//! collisions per particle, at points fixed by the run itself.
+//!
+//! Candidates are drawn and tested 64 at a time against the velocities before any of them is
+//! performed, then performed in order; one whose particles collided earlier in its batch, or
+//! that involves a tail particle, is tested again from the current state at its turn. Since a
+//! candidate's acceptance depends only on its own two velocities and on quantities frozen for
+//! the batch, this is exactly the sequential process, without waiting for mispredicted
+//! branches or memory between candidates (debug builds assert it).
 //!
 //! # Reproducibility and memory
 //!
@@ -193,6 +200,8 @@ pub struct SpeedHistograms {
     pub samples: u64,
 }
 
+/// Refreshes of the majorant happen every this many collisions per particle (an O(N) pass).
+const REFRESH_COLLISIONS_PER_PARTICLE: u64 = 8;
 /// Fraction of a species' particles (at most) above its cap at a refresh.
 const TAIL_FRACTION: f64 = 0.05;
 /// Marks a particle that is not in its species' tail list.
@@ -922,7 +931,7 @@ impl<const D: usize> DsmcEngine<D> {
             &mut self.rate,
             &mut self.inverse_rate,
         );
-        self.next_refresh = self.total_collisions + self.velocities.len() as u64;
+        self.next_refresh = self.total_collisions + REFRESH_COLLISIONS_PER_PARTICLE * self.velocities.len() as u64 / 2;
         // The caps and weights changed: candidates drawn before are void.
         self.batch.discard();
     }
@@ -968,7 +977,6 @@ impl<const D: usize> DsmcEngine<D> {
         }
         self.next_sample += 1;
         self.next_sample_time = self.next_sample as f64 * self.sample_interval;
-        self.refresh();
     }
 
     /// Time of the next candidate event.
