@@ -12,7 +12,7 @@ install-test:
 	$(PYTHON) -m pip install ".[test]"
 
 reproduce: install
-	deltamix reproduce --out results
+	$(PYTHON) -m deltamix reproduce --out results
 
 test: install-test
 	cargo test --workspace --release
@@ -23,3 +23,4 @@ validation: install-test
 
 bench: install
 	$(PYTHON) bench/bench_theory.py
+	$(PYTHON) bench/bench_sonine.py

@@ -11,5 +11,6 @@
 
 pub mod collision;
 pub mod dsmc;
+pub mod md;
 pub mod mixture;
 pub mod observables;

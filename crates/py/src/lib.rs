@@ -3,6 +3,7 @@
 use pyo3::prelude::*;
 
 mod dsmc;
+mod md;
 mod rule;
 
 #[pymodule]
@@ -10,5 +11,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     rule::register(m)?;
     dsmc::register(m)?;
+    md::register(m)?;
     Ok(())
 }
