@@ -276,9 +276,10 @@ const UNDRAWN: u32 = u32::MAX;
 /// A batch of candidates drawn ahead (see [`DsmcEngine::events`]).
 #[derive(Clone, Debug)]
 struct Batch {
-    /// Candidates `next..len` are still to be performed.
+    /// Candidates `next..len` are still to be performed; `drawn`: drawn but not yet tested.
     len: usize,
     next: usize,
+    drawn: bool,
     kind: [u16; BATCH],
     a: [u32; BATCH],
     b: [u32; BATCH],
@@ -315,6 +316,7 @@ impl Batch {
         Batch {
             len: 0,
             next: 0,
+            drawn: false,
             kind: [0; BATCH],
             a: [0; BATCH],
             b: [0; BATCH],
@@ -336,18 +338,20 @@ impl Batch {
         self.bucket_count[bucket(particle)]
     }
 
-    /// Voids the candidates not yet performed.
+    /// Voids the candidates not yet performed, and those drawn ahead.
     fn discard(&mut self) {
         self.len = 0;
         self.next = 0;
+        self.drawn = false;
         self.pending = 0;
         self.careful = 0;
     }
 
-    /// Draws the next `BATCH` candidates after time `now` and tests them against the current
-    /// velocities.
+    /// Draws the next `BATCH` candidates after time `now` — kinds, particles, acceptance
+    /// fractions, times — and asks for their particles' cache lines. [`Batch::test`] decides
+    /// them later, from the velocities current then.
     #[inline(always)]
-    fn fill<const D: usize>(
+    fn draw<const D: usize>(
         &mut self,
         kinds: &[Kind],
         columns: &[Column],
@@ -358,7 +362,6 @@ impl Batch {
     ) {
         const TWO_POW_M32: f64 = 1.0 / 4_294_967_296.0;
         let column_count = columns.len() as u64;
-        let (mut pending, mut careful) = (0u64, 0u64);
         for k in 0..self.counted {
             self.bucket_count[self.hash_a[k] as usize] = 0;
             self.bucket_count[self.hash_b[k] as usize] = 0;
@@ -381,8 +384,6 @@ impl Batch {
                 self.b[k] = UNDRAWN;
                 self.hash_a[k] = 0;
                 self.hash_b[k] = 0;
-                pending |= 1 << k;
-                careful |= 1 << k;
             } else {
                 let word = rng.next_u64();
                 let a = kind.start_i + draw_index(rng, (word >> 32) as u32, kind.count_i);
@@ -399,10 +400,23 @@ impl Batch {
             }
         }
         self.counted = BATCH;
+        self.drawn = true;
+        self.len = 0;
+        self.next = 0;
+    }
+
+    /// Tests the drawn candidates against the current velocities and makes them the ones to
+    /// perform.
+    #[inline(always)]
+    fn test<const D: usize>(&mut self, kinds: &[Kind], velocities: &[[f64; D]]) {
+        debug_assert!(self.drawn);
+        let (mut pending, mut careful) = (0u64, 0u64);
         #[cfg(debug_assertions)]
         self.collided.clear();
         for k in 0..BATCH {
             if self.a[k] == UNDRAWN {
+                pending |= 1 << k;
+                careful |= 1 << k;
                 continue;
             }
             let kind = &kinds[self.kind[k] as usize];
@@ -419,6 +433,7 @@ impl Batch {
         }
         self.len = BATCH;
         self.next = 0;
+        self.drawn = false;
         self.pending = pending;
         self.careful = careful;
     }
@@ -531,13 +546,40 @@ pub struct DsmcEngine<const D: usize> {
     histogram_overflow: Vec<u64>,
     histogram_samples: u64,
     density: f64,
-    batch: Batch,
+    /// The candidates being performed, and the next batch, drawn ahead so that its particles'
+    /// cache lines arrive while this one is performed.
+    /// (Boxed: swapping them swaps two pointers.)
+    batch: Box<Batch>,
+    ahead: Box<Batch>,
     rng: Xoshiro256PlusPlus,
 }
 
 #[inline(always)]
 fn difference<const D: usize>(a: &[f64; D], b: &[f64; D]) -> [f64; D] {
     std::array::from_fn(|k| a[k] - b[k])
+}
+
+/// Asks the kernel to back a large, not yet touched buffer with huge pages (Linux transparent
+/// huge pages in `madvise` mode): the random accesses of the event loop then miss the TLB far
+/// less for N ≳ 10⁶. Only a hint; nothing else changes.
+fn advise_huge_pages<T>(buffer: &mut [T]) {
+    #[cfg(target_os = "linux")]
+    {
+        const PAGE: usize = 4096;
+        let bytes = std::mem::size_of_val(buffer);
+        if bytes < (4 << 20) {
+            return;
+        }
+        let start = buffer.as_mut_ptr() as usize;
+        let aligned = start.next_multiple_of(PAGE);
+        let length = (start + bytes - aligned) / PAGE * PAGE;
+        // SAFETY: madvise on whole pages inside the buffer only changes how they are backed.
+        unsafe {
+            libc::madvise(aligned as *mut libc::c_void, length, libc::MADV_HUGEPAGE);
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = buffer;
 }
 
 /// Asks for the cache line at `item` (any address: a prefetch is only a hint).
@@ -797,6 +839,7 @@ impl<const D: usize> DsmcEngine<D> {
         let mut rng = init_rng.clone();
         rng.long_jump();
         let mut velocities = vec![[0.0; D]; n];
+        advise_huge_pages(&mut velocities);
         let mut spare: Option<f64> = None;
         for (i, m) in majorants.iter().enumerate() {
             let scale = (config.initial_temperatures[i] / mixture.masses[i]).sqrt();
@@ -831,11 +874,14 @@ impl<const D: usize> DsmcEngine<D> {
             }
         }
 
+        let mut tail_position = Vec::with_capacity(n);
+        advise_huge_pages(tail_position.spare_capacity_mut());
+        tail_position.resize(n, NOT_IN_TAIL);
         let mut engine = DsmcEngine {
             masses: mixture.masses.clone(),
             rules: mixture.pair_rules(),
             velocities,
-            tail_position: vec![NOT_IN_TAIL; n],
+            tail_position,
             majorants,
             kappa,
             kind_weights: vec![0.0; kinds.len()],
@@ -862,7 +908,8 @@ impl<const D: usize> DsmcEngine<D> {
             histogram_overflow: vec![0; s],
             histogram_samples: 0,
             density,
-            batch: Batch::new(),
+            batch: Box::new(Batch::new()),
+            ahead: Box::new(Batch::new()),
             rng,
         };
         engine.refresh();
@@ -934,6 +981,7 @@ impl<const D: usize> DsmcEngine<D> {
         self.next_refresh = self.total_collisions + REFRESH_COLLISIONS_PER_PARTICLE * self.velocities.len() as u64 / 2;
         // The caps and weights changed: candidates drawn before are void.
         self.batch.discard();
+        self.ahead.discard();
     }
 
     fn moments(&self) -> SpeciesMoments {
@@ -1047,6 +1095,7 @@ impl<const D: usize> DsmcEngine<D> {
             candidates,
             trials,
             batch,
+            ahead,
             rng: engine_rng,
             ..
         } = self;
@@ -1073,12 +1122,17 @@ impl<const D: usize> DsmcEngine<D> {
         let mut stop = stop_of(batch);
         while done < collision_limit {
             if batch.next == batch.len {
-                batch.fill(kinds, columns, velocities, now, inverse_r, rng);
+                if !ahead.drawn {
+                    ahead.draw(kinds, columns, velocities, now, inverse_r, rng);
+                }
+                std::mem::swap(batch, ahead);
+                batch.test(kinds, velocities);
+                ahead.draw(kinds, columns, velocities, batch.time[BATCH - 1], inverse_r, rng);
                 stop = stop_of(batch);
             }
             // The next candidate that may collide; the ones before it are rejected.
-            let ahead = batch.pending & (u64::MAX << batch.next);
-            let k = if ahead == 0 { batch.len } else { ahead.trailing_zeros() as usize };
+            let remaining = batch.pending & (u64::MAX << batch.next);
+            let k = if remaining == 0 { batch.len } else { remaining.trailing_zeros() as usize };
             if k >= stop {
                 drawn += (stop - batch.next) as u64;
                 if stop > batch.next {
@@ -1161,6 +1215,7 @@ impl<const D: usize> DsmcEngine<D> {
                 // New weights: the candidates drawn with the old ones are void.
                 set_kinds(kinds, columns, kind_weights, majorants, kappa, &mut r, &mut inverse_r);
                 batch.discard();
+                ahead.discard();
                 stop = 0;
                 if !(r > 0.0 && r.is_finite()) {
                     break; // advance() reports the stall
