@@ -60,8 +60,9 @@ fn signed_pair(word: u64) -> (f64, f64) {
 /// summed to `z^23` (truncation below 1e-19 relative).
 pub fn ln(x: f64) -> f64 {
     debug_assert!(x > 0.0 && x.is_normal());
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-01; // 0x3fe62e42fee00000: e·LN2_HI exact
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    // ln 2 split as in fdlibm: LN2_HI has its low 32 bits zero, so e·LN2_HI is exact.
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
     let bits = x.to_bits();
     let mut exponent = ((bits >> 52) & 0x7ff) as i64 - 1023;
     let mut mantissa = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
