@@ -74,6 +74,11 @@ def _figure_section(number: int, rows: Sequence[dict], quantity_of_panel: Sequen
     return lines + [""]
 
 
+def _relative_to_theory(rows: Sequence[dict], quantity: str) -> List[tuple]:
+    """(MD − theory)/theory of ``quantity`` at every MD point, largest first (the paper's measure)."""
+    return [(-d["deviation"] / (1.0 + d["deviation"]), d["row"]) for d in deviations(rows, "md", quantity)]
+
+
 def _cell(text: str) -> str:
     """Markdown table cells cannot hold a bare '|'."""
     return text.replace("|", "\\|")
@@ -126,12 +131,12 @@ def _paper_section(all_rows: Dict[int, List[dict]], store) -> List[str]:
         if approaching is not None:
             shifts = f"{_percent(approaching[0][0] / chi - 1)}, {_percent(approaching[1][1] / chi - 1)}"
     lines.append(f"| {_cell(paper.CHI_SHIFTS.description)} | {paper.CHI_SHIFTS.where} | +20 %, −15 % | {shifts} | |")
-    fig5 = deviations(all_rows.get(5, []), "md", "scaled_T")
-    worst5 = f"{_percent(fig5[0]['deviation'])} at {_where(fig5[0]['row'])}" if fig5 else "not run"
+    fig5 = _relative_to_theory(all_rows.get(5, []), "scaled_T")
+    worst5 = f"{_percent(fig5[0][0])} at {_where(fig5[0][1])}" if fig5 else "not run"
     lines.append(f"| {_cell(paper.CASE_TWO_DENSITY.description)} | {paper.CASE_TWO_DENSITY.where} | up to 20 % | {worst5} | |")
-    fig89 = deviations(all_rows.get(8, []), "md", "scaled_T") + deviations(all_rows.get(9, []), "md", "T_ratio")
-    fig89.sort(key=lambda d: -abs(d["deviation"]))
-    worst89 = f"{_percent(fig89[0]['deviation'])} at {_where(fig89[0]['row'])}" if fig89 else "not run"
+    fig89 = _relative_to_theory(all_rows.get(8, []), "scaled_T") + _relative_to_theory(all_rows.get(9, []), "T_ratio")
+    fig89.sort(key=lambda d: -abs(d[0]))
+    worst89 = f"{_percent(fig89[0][0])} at {_where(fig89[0][1])}" if fig89 else "not run"
     lines.append(f"| {_cell(paper.CASE_THREE_DISCREPANCY.description)} | {paper.CASE_THREE_DISCREPANCY.where} | ≤ 7 % | {worst89} | |")
     return lines + [""]
 

@@ -268,8 +268,8 @@ class Preset:
     seed: int = 1
 
 
-QUICK = Preset("quick", (0.4, 0.7, 0.9), (1.0, 4.0, 10.0), 20_000, 300, 2_000, 300, 4_000, 600)
-FULL = Preset("full", tuple(ALPHA_POINTS), tuple(MASS_POINTS), 200_000, 2_000, 10_000, 2_000, 20_000, 2_000)
+QUICK = Preset("quick", tuple(ALPHA_POINTS), tuple(MASS_POINTS), 20_000, 500, 2_000, 500, 8_000, 1_000)
+FULL = Preset("full", tuple(ALPHA_POINTS), tuple(MASS_POINTS), 100_000, 2_000, 10_000, 2_000, 20_000, 3_000)
 PRESETS = {"quick": QUICK, "full": FULL}
 
 
@@ -401,13 +401,12 @@ def plot_figure_ten(run, directory: Path) -> List[Path]:
     top.set_yticks([])
     top.set_title(f"Case III, λ=5, α=0.7, φ=0.2: N={len(types)} (type 1 black, type 2 blue)", fontsize=9)
     styles = {"11": ("black", "-"), "12": ("tab:purple", "--"), "22": ("tab:blue", "-.")}
+    r_over_sigma = table["r"] / system.mean_diameter
     for pair, (color, style) in styles.items():
-        column = f"g_{pair}_approaching"
-        if column in table:
-            bottom.plot(table["r_over_sigma"], table[column], style, color=color, label=f"$g_{{{pair}}}$ (approaching)")
+        bottom.plot(r_over_sigma, table[f"g_approaching_{pair}"], style, color=color, label=f"$g_{{{pair}}}$ (approaching)")
     bottom.plot([1.0], [system.chi[0, 0]], "*", color="red", ms=12, label=f"Enskog χ = {system.chi[0, 0]:.3f}")
     bottom.axhline(1.0, color="grey", lw=0.5)
-    bottom.set_xlim(0.95, 3.0)
+    bottom.set_xlim(0.9, 3.0)
     bottom.set_xlabel(r"$r/\sigma$")
     bottom.set_ylabel(r"$g_{ij}(r)$")
     bottom.legend(fontsize=8, frameon=False)
