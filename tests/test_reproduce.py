@@ -42,10 +42,12 @@ def test_theory_rows_equal_the_theory_module_exactly(figure_four):
     for row in read_rows(out / "figure4.csv"):
         if row["method"] != "theory":
             continue
-        state = theory.steady_state(case_two(float(row["lambda"]), float(row["alpha"]), float(row["phi"])))
+        system = case_two(float(row["lambda"]), float(row["alpha"]), float(row["phi"]))
+        state = theory.steady_state(system, approximation=row["approximation"])
         assert float(row["T_star"]) == state.T_star
         assert float(row["scaled_T"]) == state.scaled_temperature
         assert float(row["T_ratio"]) == state.T_ratio
+    assert {r["approximation"] for r in read_rows(out / "figure4.csv") if r["method"] == "theory"} == {"maxwellian", "sonine"}
 
 
 def test_case_two_simulations_have_equal_temperatures_within_their_errors(figure_four):

@@ -440,11 +440,82 @@ def figure_ten_rows(run) -> List[dict]:
     return rows
 
 
+# -- velocity distributions -------------------------------------------------------------------
+
+#: The DSMC points whose speed distributions are drawn: (figure, panel, mass ratio, α, title).
+DISTRIBUTION_POINTS = ((1, 1, 0.5, 0.4, r"Case I, $m_1/m_2=1/2$, $\sigma_1=2\sigma_2$, $\alpha=0.4$"),
+                       (2, 0, 10.0, 0.7, r"Case I, $m_1/m_2=10$, $\sigma_1=\sigma_2$, $\alpha=0.7$"))
+
+
+def distribution_specs(preset: Preset) -> List[tuple]:
+    """The stored DSMC runs behind :data:`DISTRIBUTION_POINTS` (those the preset runs)."""
+    found = []
+    for number, panel, ratio, alpha, title in DISTRIBUTION_POINTS:
+        for point in simulation_points(FIGURES[number], preset):
+            if (point.method == "dsmc" and point.panel == panel and abs(point.x - (alpha if number == 1 else ratio)) < 1e-12
+                    and abs(float(point.curve.parameters.get("alpha", alpha)) - alpha) < 1e-12
+                    and abs(float(point.curve.parameters.get("mass_ratio", ratio)) - ratio) < 1e-12):
+                found.append((point.spec, title))
+                break
+    return found
+
+
+def plot_distributions(runs: Sequence[tuple], directory: Path) -> List[Path]:
+    """DSMC speed distributions φ_i(c), c = v/v_th,i, against the Maxwellian and the first-Sonine
+    distribution ``π^{−d/2} e^{−c²} [1 + a2_i S2(c²)]`` with the a2_i the Sonine theory predicts
+    (top: log scale, for the tails; bottom: the ratio to the Maxwellian). Writes distributions.png/.pdf."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from . import dsmc, sonine
+
+    fig, axes = plt.subplots(2, len(runs), figsize=(4.8 * len(runs), 7.0), squeeze=False, sharex=True)
+    for column, (run, title) in enumerate(runs):
+        result = run.simulation()
+        system = result.system
+        predicted = theory.steady_state(system, approximation="sonine").kurtosis
+        measured = result.averages()["kurtosis"]
+        c = np.linspace(0.0, 4.0, 400)
+        maxwellian = math.pi ** (-system.dim / 2) * np.exp(-c * c)
+        for species, color in zip(range(system.species), ("black", "tab:blue")):
+            histogram = dsmc.velocity_distribution(result, species)
+            keep = histogram.counts > 0
+            x = histogram.centers[keep]
+            density, reference = histogram.density[keep], histogram.maxwellian[keep]
+            corrected = 1.0 + predicted[species] * sonine.sonine_polynomial(system.dim, c * c)
+            label = f"species {species + 1}: DSMC κ={measured[species]:.3f}"
+            axes[0, column].semilogy(x, density, ".", color=color, ms=3, label=label)
+            axes[0, column].semilogy(c, maxwellian * corrected, "--", color=color, lw=1,
+                                     label=f"Sonine a2={predicted[species]:.3f}")
+            axes[1, column].plot(x, density / reference, ".", color=color, ms=3)
+            axes[1, column].plot(c, corrected, "--", color=color, lw=1)
+        axes[0, column].semilogy(c, maxwellian, "-", color="grey", lw=1, label="Maxwellian")
+        axes[0, column].set_ylim(1e-7, 1.0)
+        axes[0, column].set_title(title, fontsize=9)
+        axes[0, column].legend(fontsize=7, frameon=False)
+        axes[0, column].set_ylabel(r"$\varphi_i(c)$")
+        axes[1, column].axhline(1.0, color="grey", lw=1)
+        axes[1, column].set_ylim(0.6, 1.6)
+        axes[1, column].set_xlabel(r"$c = v/v_{\mathrm{th},i}$")
+        axes[1, column].set_ylabel(r"$\varphi_i/\varphi_{M}$")
+    fig.suptitle("DSMC velocity distributions against the Maxwellian and first-Sonine forms", fontsize=9)
+    fig.tight_layout()
+    outputs = []
+    for suffix in ("png", "pdf"):
+        path = directory / f"distributions.{suffix}"
+        fig.savefig(path, dpi=150)
+        outputs.append(path)
+    plt.close(fig)
+    return outputs
+
+
 # -- the whole reproduction ---------------------------------------------------------------------------------
 
 
 def reproduce(out: Path, figures: Sequence[int] = tuple(FIGURES), *, preset: Optional[Preset] = QUICK,
-              executor=None, workers: Optional[int] = None, approximations=("maxwellian",),
+              executor=None, workers: Optional[int] = None, approximations=("maxwellian", "sonine"),
               log=sys.stderr) -> Dict[int, List[dict]]:
     """Computes and draws the requested figures into ``out``: figureK.csv, .png, .pdf, and
     ``report.md``. With a ``preset``, the simulations behind the symbols run first as one sweep
@@ -483,6 +554,12 @@ def reproduce(out: Path, figures: Sequence[int] = tuple(FIGURES), *, preset: Opt
         plot_figure(figure, rows, out)
         all_rows[number] = rows
         print(f"figure {number}: {len(rows)} rows -> {out / f'figure{number}.png'}", file=log)
+    if store is not None and "sonine" in theory.APPROXIMATIONS:
+        runs = [(store.load_run(spec), title) for spec, title in distribution_specs(preset)
+                if any(n in figures for n in (1, 2)) and store.has(spec)]
+        if runs:
+            plot_distributions(runs, out)
+            print(f"distributions -> {out / 'distributions.png'}", file=log)
     from .report import write_report
 
     write_report(out, all_rows, preset=preset, store=store, sweep=report)
@@ -507,7 +584,7 @@ def command_reproduce(args) -> int:
     if unknown:
         raise UsageError(f"--figure: must be in 1..10, got {unknown[0]}")
     preset = None if args.theory_only else PRESETS["full" if args.full else "quick"]
-    approximations = tuple(dict.fromkeys(["maxwellian"] + (["sonine"] if args.sonine else [])))
+    approximations = ("maxwellian",) if args.maxwellian_only else ("maxwellian", "sonine")
     start = time.perf_counter()
     executor = None
     if preset is not None and (args.scheduler or args.slurm):
@@ -533,6 +610,7 @@ def add_command(commands) -> None:
     size.add_argument("--theory-only", action="store_true", help="draw the theory lines only (seconds)")
     parser.add_argument("--figure", type=int, action="append", metavar="K", help="only figure K (repeatable; 1..10)")
     parser.add_argument("--out", default="results", help="output folder (default: results)")
-    parser.add_argument("--sonine", action="store_true", help="add the first-Sonine theory lines (dashed)")
+    parser.add_argument("--maxwellian-only", action="store_true",
+                        help="draw only the paper's Maxwellian theory lines (default: also the first-Sonine lines, dashed)")
     add_executor_arguments(parser)
     parser.set_defaults(handler=command_reproduce)
