@@ -269,7 +269,7 @@ class Preset:
 
 
 QUICK = Preset("quick", tuple(ALPHA_POINTS), tuple(MASS_POINTS), 20_000, 500, 2_000, 500, 8_000, 1_000)
-FULL = Preset("full", tuple(ALPHA_POINTS), tuple(MASS_POINTS), 100_000, 2_000, 10_000, 2_000, 20_000, 3_000)
+FULL = Preset("full", tuple(ALPHA_POINTS), tuple(MASS_POINTS), 40_000, 1_000, 4_000, 1_000, 20_000, 2_000)
 PRESETS = {"quick": QUICK, "full": FULL}
 
 
