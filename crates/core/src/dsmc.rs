@@ -64,8 +64,15 @@
 //! The acceptance is about 0.35 for Maxwellians in d = 2 (0.4 in d = 3), against ≈ 0.2 for a
 //! single bound `g_max = 2 max|v|`.
 //!
-//! Refreshes (caps, tail lists, sums and `R̂` recomputed from the particles) happen at every
-//! sample and every `N` collisions, both points fixed by the run itself.
+//! Refreshes (caps, tail lists, sums and `R̂` recomputed from the particles) happen every 8
+//! collisions per particle, at points fixed by the run itself.
+//!
+//! Candidates are drawn and tested 64 at a time against the velocities before any of them is
+//! performed, then performed in order; one whose particles collided earlier in its batch, or
+//! that involves a tail particle, is tested again from the current state at its turn. Since a
+//! candidate's acceptance depends only on its own two velocities and on quantities frozen for
+//! the batch, this is exactly the sequential process, without waiting for mispredicted
+//! branches or memory between candidates (debug builds assert it).
 //!
 //! # Reproducibility and memory
 //!
@@ -193,6 +200,8 @@ pub struct SpeedHistograms {
     pub samples: u64,
 }
 
+/// Refreshes of the majorant happen every this many collisions per particle (an O(N) pass).
+const REFRESH_COLLISIONS_PER_PARTICLE: u64 = 8;
 /// Fraction of a species' particles (at most) above its cap at a refresh.
 const TAIL_FRACTION: f64 = 0.05;
 /// Marks a particle that is not in its species' tail list.
@@ -229,6 +238,16 @@ struct Kind {
     alias: usize,
 }
 
+/// A column of the alias table in the form the event loop uses: draw the column from the top
+/// 32 bits of a word times the number of columns, keep kind `kept` if the low 32 bits of that
+/// product are below `threshold` (= ⌊keep·2³²⌋, an integer test), else take kind `alias`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Column {
+    threshold: u64,
+    kept: u32,
+    alias: u32,
+}
+
 impl Kind {
     fn new(i: usize, j: usize, excess: bool) -> Self {
         Kind {
@@ -257,9 +276,10 @@ const UNDRAWN: u32 = u32::MAX;
 /// A batch of candidates drawn ahead (see [`DsmcEngine::events`]).
 #[derive(Clone, Debug)]
 struct Batch {
-    /// Candidates `next..len` are still to be performed.
+    /// Candidates `next..len` are still to be performed; `drawn`: drawn but not yet tested.
     len: usize,
     next: usize,
+    drawn: bool,
     kind: [u16; BATCH],
     a: [u32; BATCH],
     b: [u32; BATCH],
@@ -275,6 +295,12 @@ struct Batch {
     /// scan of the batch. The first `counted` candidates' slots are counted.
     bucket_count: Vec<u8>,
     counted: usize,
+    /// The buckets of the candidates' particles (0 for excess candidates: counted nowhere).
+    hash_a: [u16; BATCH],
+    hash_b: [u16; BATCH],
+    /// Debug builds: the particles collided since the fill.
+    #[cfg(debug_assertions)]
+    collided: Vec<u32>,
 }
 
 /// Hash buckets of [`Batch`] (2¹⁴: with 128 slots a batch, 1% of the collisions scan it).
@@ -290,6 +316,7 @@ impl Batch {
         Batch {
             len: 0,
             next: 0,
+            drawn: false,
             kind: [0; BATCH],
             a: [0; BATCH],
             b: [0; BATCH],
@@ -299,6 +326,10 @@ impl Batch {
             careful: 0,
             bucket_count: vec![0; 1 << BUCKET_BITS],
             counted: 0,
+            hash_a: [0; BATCH],
+            hash_b: [0; BATCH],
+            #[cfg(debug_assertions)]
+            collided: Vec::new(),
         }
     }
 
@@ -307,33 +338,33 @@ impl Batch {
         self.bucket_count[bucket(particle)]
     }
 
-    /// Voids the candidates not yet performed.
+    /// Voids the candidates not yet performed, and those drawn ahead.
     fn discard(&mut self) {
         self.len = 0;
         self.next = 0;
+        self.drawn = false;
         self.pending = 0;
         self.careful = 0;
     }
 
-    /// Draws the next `BATCH` candidates after time `now` and tests them against the current
-    /// velocities.
+    /// Draws the next `BATCH` candidates after time `now` — kinds, particles, acceptance
+    /// fractions, times — and asks for their particles' cache lines. [`Batch::test`] decides
+    /// them later, from the velocities current then.
     #[inline(always)]
-    fn fill<const D: usize>(
+    fn draw<const D: usize>(
         &mut self,
         kinds: &[Kind],
+        columns: &[Column],
         velocities: &[[f64; D]],
         now: f64,
         inverse_rate: f64,
         rng: &mut Xoshiro256PlusPlus,
     ) {
         const TWO_POW_M32: f64 = 1.0 / 4_294_967_296.0;
-        let kind_count = kinds.len() as u64;
-        let (mut pending, mut careful) = (0u64, 0u64);
+        let column_count = columns.len() as u64;
         for k in 0..self.counted {
-            if self.a[k] != UNDRAWN {
-                self.bucket_count[bucket(self.a[k])] = 0;
-                self.bucket_count[bucket(self.b[k])] = 0;
-            }
+            self.bucket_count[self.hash_a[k] as usize] = 0;
+            self.bucket_count[self.hash_b[k] as usize] = 0;
         }
         let mut t = now;
         for k in 0..BATCH {
@@ -343,35 +374,57 @@ impl Batch {
             let word = rng.next_u64();
             // (Integer to f64 through i64: one instruction on x86-64, unlike u64.)
             self.fraction[k] = ((word & 0xffff_ffff) as i64) as f64 * TWO_POW_M32;
-            let column_product = (word >> 32) * kind_count;
-            let column = (column_product >> 32) as usize;
-            let keep = ((column_product & 0xffff_ffff) as i64) as f64 * TWO_POW_M32 < kinds[column].keep;
-            let index = if keep { column } else { kinds[column].alias };
+            let column_product = (word >> 32) * column_count;
+            let column = &columns[(column_product >> 32) as usize];
+            let index = if (column_product & 0xffff_ffff) < column.threshold { column.kept } else { column.alias };
             self.kind[k] = index as u16;
-            let kind = &kinds[index];
+            let kind = &kinds[index as usize];
             if kind.excess {
                 self.a[k] = UNDRAWN;
                 self.b[k] = UNDRAWN;
-                pending |= 1 << k;
-                careful |= 1 << k;
+                self.hash_a[k] = 0;
+                self.hash_b[k] = 0;
             } else {
                 let word = rng.next_u64();
                 let a = kind.start_i + draw_index(rng, (word >> 32) as u32, kind.count_i);
                 let b = kind.start_j + draw_index(rng, word as u32, kind.count_j);
-                prefetch(&velocities[a]);
-                prefetch(&velocities[b]);
+                prefetch(velocities.as_ptr().wrapping_add(a));
+                prefetch(velocities.as_ptr().wrapping_add(b));
                 self.a[k] = a as u32;
                 self.b[k] = b as u32;
-                self.bucket_count[bucket(a as u32)] += 1;
-                self.bucket_count[bucket(b as u32)] += 1;
+                let (ha, hb) = (bucket(a as u32), bucket(b as u32));
+                self.hash_a[k] = ha as u16;
+                self.hash_b[k] = hb as u16;
+                self.bucket_count[ha] += 1;
+                self.bucket_count[hb] += 1;
             }
         }
+        self.counted = BATCH;
+        self.drawn = true;
+        self.len = 0;
+        self.next = 0;
+    }
+
+    /// Tests the drawn candidates against the current velocities and makes them the ones to
+    /// perform.
+    #[inline(always)]
+    fn test<const D: usize>(&mut self, kinds: &[Kind], velocities: &[[f64; D]]) {
+        debug_assert!(self.drawn);
+        let (mut pending, mut careful) = (0u64, 0u64);
+        #[cfg(debug_assertions)]
+        self.collided.clear();
         for k in 0..BATCH {
             if self.a[k] == UNDRAWN {
+                pending |= 1 << k;
+                careful |= 1 << k;
                 continue;
             }
             let kind = &kinds[self.kind[k] as usize];
-            let (v1, v2) = (&velocities[self.a[k] as usize], &velocities[self.b[k] as usize]);
+            let (a, b) = (self.a[k] as usize, self.b[k] as usize);
+            debug_assert!(a < velocities.len() && b < velocities.len());
+            // SAFETY: a and b were drawn in `start..start + count` of their species, inside the
+            // particle array.
+            let (v1, v2) = unsafe { (velocities.get_unchecked(a), velocities.get_unchecked(b)) };
             let threshold = self.fraction[k] * (kind.cap_i + kind.cap_j);
             let accept = threshold * threshold < squared(&difference(v1, v2));
             let tail = squared(v1) > kind.cap2_i || squared(v2) > kind.cap2_j;
@@ -379,8 +432,8 @@ impl Batch {
             careful |= ((accept & tail) as u64) << k;
         }
         self.len = BATCH;
-        self.counted = BATCH;
         self.next = 0;
+        self.drawn = false;
         self.pending = pending;
         self.careful = careful;
     }
@@ -389,8 +442,15 @@ impl Batch {
     /// either must be re-evaluated.
     #[inline(always)]
     fn touched(&mut self, k: usize, a: u32, b: u32) {
-        // Candidate k itself fills one slot of a's bucket and one of b's (two if they share it).
-        let own = if bucket(a) == bucket(b) { 2 } else { 1 };
+        // A bulk candidate k itself fills one slot of a's bucket and one of b's (two if they
+        // share it); an excess candidate, drawn only at its turn, fills none.
+        let own = if self.a[k] == UNDRAWN {
+            0
+        } else if bucket(a) == bucket(b) {
+            2
+        } else {
+            1
+        };
         if self.slots(a) <= own && self.slots(b) <= own {
             return;
         }
@@ -457,6 +517,7 @@ pub struct DsmcEngine<const D: usize> {
     /// Candidate kinds (bulk pairs i ≤ j, then excess per species) with Walker's alias table
     /// over their weights, and the weights.
     kinds: Vec<Kind>,
+    columns: Vec<Column>,
     kind_weights: Vec<f64>,
     /// Row i: cumulative `κ_ij N_j / c_i` over j (entries after the last nonzero are +∞).
     partner_cumulative: Vec<f64>,
@@ -485,7 +546,11 @@ pub struct DsmcEngine<const D: usize> {
     histogram_overflow: Vec<u64>,
     histogram_samples: u64,
     density: f64,
-    batch: Batch,
+    /// The candidates being performed, and the next batch, drawn ahead so that its particles'
+    /// cache lines arrive while this one is performed.
+    /// (Boxed: swapping them swaps two pointers.)
+    batch: Box<Batch>,
+    ahead: Box<Batch>,
     rng: Xoshiro256PlusPlus,
 }
 
@@ -494,12 +559,36 @@ fn difference<const D: usize>(a: &[f64; D], b: &[f64; D]) -> [f64; D] {
     std::array::from_fn(|k| a[k] - b[k])
 }
 
+/// Asks the kernel to back a large, not yet touched buffer with huge pages (Linux transparent
+/// huge pages in `madvise` mode): the random accesses of the event loop then miss the TLB far
+/// less for N ≳ 10⁶. Only a hint; nothing else changes.
+fn advise_huge_pages<T>(buffer: &mut [T]) {
+    #[cfg(target_os = "linux")]
+    {
+        const PAGE: usize = 4096;
+        let bytes = std::mem::size_of_val(buffer);
+        if bytes < (4 << 20) {
+            return;
+        }
+        let start = buffer.as_mut_ptr() as usize;
+        let aligned = start.next_multiple_of(PAGE);
+        let length = (start + bytes - aligned) / PAGE * PAGE;
+        // SAFETY: madvise on whole pages inside the buffer only changes how they are backed.
+        unsafe {
+            libc::madvise(aligned as *mut libc::c_void, length, libc::MADV_HUGEPAGE);
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = buffer;
+}
+
+/// Asks for the cache line at `item` (any address: a prefetch is only a hint).
 #[inline(always)]
-fn prefetch<T>(item: &T) {
+fn prefetch<T>(item: *const T) {
     #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch is a hint; it never faults and has no visible effect.
+    // SAFETY: a prefetch never faults and has no visible effect, whatever the address.
     unsafe {
-        std::arch::x86_64::_mm_prefetch(item as *const T as *const i8, std::arch::x86_64::_MM_HINT_T0);
+        std::arch::x86_64::_mm_prefetch(item as *const i8, std::arch::x86_64::_MM_HINT_T0);
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = item;
@@ -509,6 +598,7 @@ fn prefetch<T>(item: &T) {
 /// excess `c_i Ê_i`) and alias table; `R̂ = Σ weights` and `1/R̂`.
 fn set_kinds(
     kinds: &mut [Kind],
+    columns: &mut [Column],
     weights: &mut [f64],
     majorants: &[SpeciesMajorant],
     kappa: &[f64],
@@ -537,6 +627,7 @@ fn set_kinds(
     build_alias(weights, &mut keep, &mut alias);
     for (k, kind) in kinds.iter_mut().enumerate() {
         (kind.keep, kind.alias) = (keep[k], alias[k]);
+        columns[k] = Column { threshold: (keep[k] * 4_294_967_296.0) as u64, kept: k as u32, alias: alias[k] as u32 };
     }
 }
 
@@ -748,6 +839,7 @@ impl<const D: usize> DsmcEngine<D> {
         let mut rng = init_rng.clone();
         rng.long_jump();
         let mut velocities = vec![[0.0; D]; n];
+        advise_huge_pages(&mut velocities);
         let mut spare: Option<f64> = None;
         for (i, m) in majorants.iter().enumerate() {
             let scale = (config.initial_temperatures[i] / mixture.masses[i]).sqrt();
@@ -782,14 +874,18 @@ impl<const D: usize> DsmcEngine<D> {
             }
         }
 
+        let mut tail_position = Vec::with_capacity(n);
+        advise_huge_pages(tail_position.spare_capacity_mut());
+        tail_position.resize(n, NOT_IN_TAIL);
         let mut engine = DsmcEngine {
             masses: mixture.masses.clone(),
             rules: mixture.pair_rules(),
             velocities,
-            tail_position: vec![NOT_IN_TAIL; n],
+            tail_position,
             majorants,
             kappa,
             kind_weights: vec![0.0; kinds.len()],
+            columns: vec![Column { threshold: 0, kept: 0, alias: 0 }; kinds.len()],
             kinds,
             partner_cumulative,
             class_counts: vec![0; CAP_CLASSES],
@@ -812,7 +908,8 @@ impl<const D: usize> DsmcEngine<D> {
             histogram_overflow: vec![0; s],
             histogram_samples: 0,
             density,
-            batch: Batch::new(),
+            batch: Box::new(Batch::new()),
+            ahead: Box::new(Batch::new()),
             rng,
         };
         engine.refresh();
@@ -874,15 +971,17 @@ impl<const D: usize> DsmcEngine<D> {
         }
         set_kinds(
             &mut self.kinds,
+            &mut self.columns,
             &mut self.kind_weights,
             &self.majorants,
             &self.kappa,
             &mut self.rate,
             &mut self.inverse_rate,
         );
-        self.next_refresh = self.total_collisions + self.velocities.len() as u64;
+        self.next_refresh = self.total_collisions + REFRESH_COLLISIONS_PER_PARTICLE * self.velocities.len() as u64 / 2;
         // The caps and weights changed: candidates drawn before are void.
         self.batch.discard();
+        self.ahead.discard();
     }
 
     fn moments(&self) -> SpeciesMoments {
@@ -926,7 +1025,6 @@ impl<const D: usize> DsmcEngine<D> {
         }
         self.next_sample += 1;
         self.next_sample_time = self.next_sample as f64 * self.sample_interval;
-        self.refresh();
     }
 
     /// Time of the next candidate event.
@@ -986,6 +1084,7 @@ impl<const D: usize> DsmcEngine<D> {
             majorants,
             kappa,
             kinds,
+            columns,
             kind_weights,
             partner_cumulative,
             rate,
@@ -996,6 +1095,7 @@ impl<const D: usize> DsmcEngine<D> {
             candidates,
             trials,
             batch,
+            ahead,
             rng: engine_rng,
             ..
         } = self;
@@ -1005,6 +1105,7 @@ impl<const D: usize> DsmcEngine<D> {
         let rules = &rules[..];
         let kappa = &kappa[..];
         let kinds = &mut kinds[..];
+        let columns = &mut columns[..];
         let kind_weights = &mut kind_weights[..];
         let partner_cumulative = &partner_cumulative[..];
         let collisions = &mut collisions[..];
@@ -1021,12 +1122,17 @@ impl<const D: usize> DsmcEngine<D> {
         let mut stop = stop_of(batch);
         while done < collision_limit {
             if batch.next == batch.len {
-                batch.fill(kinds, velocities, now, inverse_r, rng);
+                if !ahead.drawn {
+                    ahead.draw(kinds, columns, velocities, now, inverse_r, rng);
+                }
+                std::mem::swap(batch, ahead);
+                batch.test(kinds, velocities);
+                ahead.draw(kinds, columns, velocities, batch.time[BATCH - 1], inverse_r, rng);
                 stop = stop_of(batch);
             }
             // The next candidate that may collide; the ones before it are rejected.
-            let ahead = batch.pending & (u64::MAX << batch.next);
-            let k = if ahead == 0 { batch.len } else { ahead.trailing_zeros() as usize };
+            let remaining = batch.pending & (u64::MAX << batch.next);
+            let k = if remaining == 0 { batch.len } else { remaining.trailing_zeros() as usize };
             if k >= stop {
                 drawn += (stop - batch.next) as u64;
                 if stop > batch.next {
@@ -1036,6 +1142,17 @@ impl<const D: usize> DsmcEngine<D> {
                 break;
             }
             let last = k.min(batch.len - 1);
+            // Debug builds check the batching: every candidate decided by the batch's own test
+            // (skipped ones, and k if not careful) involves particles untouched since the fill.
+            #[cfg(debug_assertions)]
+            for q in batch.next..=last {
+                if batch.a[q] != UNDRAWN && (q < k || batch.careful & (1 << q) == 0) {
+                    assert!(
+                        !batch.collided.contains(&batch.a[q]) && !batch.collided.contains(&batch.b[q]),
+                        "candidate {q} of the batch was decided on stale velocities"
+                    );
+                }
+            }
             drawn += (last + 1 - batch.next) as u64;
             now = batch.time[last];
             batch.next = last + 1;
@@ -1081,6 +1198,8 @@ impl<const D: usize> DsmcEngine<D> {
             velocities[a] = v1;
             velocities[b] = v2;
             batch.touched(k, a as u32, b as u32);
+            #[cfg(debug_assertions)]
+            batch.collided.extend([a as u32, b as u32]);
             let (new_a2, new_b2) = (squared(&v1), squared(&v2));
             let mut raised = false;
             let (cap2_i, cap2_j) = (majorants[i].cap2, majorants[j].cap2);
@@ -1094,8 +1213,9 @@ impl<const D: usize> DsmcEngine<D> {
             done += 1;
             if raised {
                 // New weights: the candidates drawn with the old ones are void.
-                set_kinds(kinds, kind_weights, majorants, kappa, &mut r, &mut inverse_r);
+                set_kinds(kinds, columns, kind_weights, majorants, kappa, &mut r, &mut inverse_r);
                 batch.discard();
+                ahead.discard();
                 stop = 0;
                 if !(r > 0.0 && r.is_finite()) {
                     break; // advance() reports the stall
