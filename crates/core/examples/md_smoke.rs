@@ -1,3 +1,7 @@
+//! Quick engine timing without Python: `cargo run --release -p deltamix-core --example md_smoke -- D PHI N C [DELTA] [CELLS_PER_PARTICLE]`
+//! runs N collisions of warm-up, then C·N collisions, and prints collisions per CPU-second,
+//! events per collision, the energy drift (elastic), the closest pair and the invariants.
+
 use deltamix_core::md::{Md, MdConfig};
 use deltamix_core::mixture::Mixture;
 use std::time::Instant;
