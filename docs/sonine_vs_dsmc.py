@@ -137,7 +137,7 @@ def comparison_table(rows) -> tuple:
             if not abs(s.T_star - d["T_star"]) < abs(m.T_star - d["T_star"]):
                 checks.append("T*")
             # Case II has T1/T2 = 1 exactly in both theories and in DSMC: nothing to close.
-            if m.T_ratio != s.T_ratio and not abs(s.T_ratio - d["T_ratio"]) < abs(m.T_ratio - d["T_ratio"]):
+            if abs(m.T_ratio - s.T_ratio) > 1e-9 and not abs(s.T_ratio - d["T_ratio"]) < abs(m.T_ratio - d["T_ratio"]):
                 checks.append("T1/T2")
         if checks:
             failures.append((row["case"], row["alpha"], checks))
