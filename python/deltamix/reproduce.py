@@ -190,6 +190,19 @@ def write_csv(path: Path, rows: Sequence[dict]) -> None:
     temporary.replace(path)
 
 
+def _save(fig, directory: Path, stem: str) -> List[Path]:
+    """Writes ``stem.png`` and ``stem.pdf`` and closes the figure."""
+    import matplotlib.pyplot as plt
+
+    outputs = []
+    for suffix in ("png", "pdf"):
+        path = directory / f"{stem}.{suffix}"
+        fig.savefig(path, dpi=150)
+        outputs.append(path)
+    plt.close(fig)
+    return outputs
+
+
 _SIMULATION_STYLE = {"dsmc": ("o", "none"), "md": ("^", "none")}
 _DENSE_MARKERS = {0.1: "o", 0.2: "s"}
 
@@ -236,13 +249,7 @@ def plot_figure(figure: Figure, rows: Sequence[dict], directory: Path) -> List[P
             axis.legend(fontsize=8, frameon=False)
     fig.suptitle(f"Fig. {figure.number}. {figure.caption}", fontsize=9)
     fig.tight_layout()
-    outputs = []
-    for suffix in ("png", "pdf"):
-        path = directory / f"figure{figure.number}.{suffix}"
-        fig.savefig(path, dpi=150)
-        outputs.append(path)
-    plt.close(fig)
-    return outputs
+    return _save(fig, directory, f"figure{figure.number}")
 
 
 # -- simulations ------------------------------------------------------------------------------
@@ -412,13 +419,7 @@ def plot_figure_ten(run, directory: Path) -> List[Path]:
     bottom.legend(fontsize=8, frameon=False)
     fig.suptitle("Fig. 10. Dense Case III: snapshot and pair correlations", fontsize=9)
     fig.tight_layout()
-    outputs = []
-    for suffix in ("png", "pdf"):
-        path = directory / f"figure10.{suffix}"
-        fig.savefig(path, dpi=150)
-        outputs.append(path)
-    plt.close(fig)
-    return outputs
+    return _save(fig, directory, "figure10")
 
 
 def _read_gij(path: Path) -> Dict[str, np.ndarray]:
@@ -502,13 +503,7 @@ def plot_distributions(runs: Sequence[tuple], directory: Path) -> List[Path]:
         axes[1, column].set_ylabel(r"$\varphi_i/\varphi_{M}$")
     fig.suptitle("DSMC velocity distributions against the Maxwellian and first-Sonine forms", fontsize=9)
     fig.tight_layout()
-    outputs = []
-    for suffix in ("png", "pdf"):
-        path = directory / f"distributions.{suffix}"
-        fig.savefig(path, dpi=150)
-        outputs.append(path)
-    plt.close(fig)
-    return outputs
+    return _save(fig, directory, "distributions")
 
 
 # -- the whole reproduction ---------------------------------------------------------------------------------
