@@ -60,4 +60,7 @@ fn main() {
         1e9 * seconds / done,
         done / (dsmc.candidates() - k0) as f64
     );
+    // A checksum of the final state: an optimisation that keeps the process must keep it.
+    let checksum = dsmc.velocities_flat().iter().fold(0u64, |h, v| (h ^ v.to_bits()).wrapping_mul(0x100_0000_01b3));
+    println!("state checksum {checksum:016x}, time {:e}", dsmc.time());
 }
