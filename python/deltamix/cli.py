@@ -51,27 +51,29 @@ def load_system(path: str) -> System:
         raise UsageError(f"{path}: {error}") from None
 
 
-def positive_int(name: str, minimum: int = 1):
+def positive_int(minimum: int = 1):
+    """argparse type: an integer >= minimum (argparse names the option in its message)."""
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: must be an integer >= {minimum}, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {text!r}") from None
         if value < minimum:
-            raise argparse.ArgumentTypeError(f"{name}: must be an integer >= {minimum}, got {value}")
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {value}")
         return value
 
     return parse
 
 
-def positive_float(name: str):
+def positive_float():
+    """argparse type: a finite number > 0."""
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: must be a number > 0, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}") from None
         if not (math.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(f"{name}: must be a number > 0, got {text!r}")
+            raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}")
         return value
 
     return parse
@@ -320,13 +322,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     md_parser = commands.add_parser("md", help="event-driven molecular dynamics (hard disks/spheres)")
     md_parser.add_argument("system", metavar="SYSTEM.toml")
-    md_parser.add_argument("--particles", metavar="N", required=True, type=positive_int("--particles", 2))
-    md_parser.add_argument("--collisions-per-particle", metavar="C", required=True, type=positive_float("--collisions-per-particle"),
+    md_parser.add_argument("--particles", metavar="N", required=True, type=positive_int(2))
+    md_parser.add_argument("--collisions-per-particle", metavar="C", required=True, type=positive_float(),
                            help="each particle takes part in C collisions on average (C·N/2 in all)")
-    md_parser.add_argument("--seed", metavar="S", type=positive_int("--seed", 0), default=0)
+    md_parser.add_argument("--seed", metavar="S", type=positive_int(0), default=0)
     md_parser.add_argument("--json", action="store_true", help="print one JSON object")
     md_parser.add_argument("--snapshots", metavar="FILE.gsd", help="GSD trajectory (OVITO reads it)")
-    md_parser.add_argument("--snapshot-every", metavar="C", type=positive_float("--snapshot-every"),
+    md_parser.add_argument("--snapshot-every", metavar="C", type=positive_float(),
                            help="a frame every C collisions per particle (default: first and last)")
     md_parser.add_argument("--checkpoint", metavar="FILE", help="write the complete state at the end and on Ctrl-C")
     md_parser.add_argument("--resume", metavar="FILE", help="continue this checkpoint for C more collisions per particle")

@@ -348,11 +348,11 @@ def add_command(commands) -> None:
 
     parser = commands.add_parser("dsmc", help="DSMC of the homogeneous Enskog equation (steady T*, γ_i, κ_i)")
     parser.add_argument("system", metavar="SYSTEM.toml")
-    parser.add_argument("--particles", type=positive_int("--particles", minimum=2), required=True, metavar="N",
+    parser.add_argument("--particles", type=positive_int(2), required=True, metavar="N",
                         help="number of simulated particles (>= 2)")
-    parser.add_argument("--collisions-per-particle", type=positive_float("--collisions-per-particle"),
+    parser.add_argument("--collisions-per-particle", type=positive_float(),
                         required=True, metavar="C", help="run length: C·N/2 collisions (> 0)")
-    parser.add_argument("--seed", type=positive_int("--seed", minimum=0), default=0, metavar="S",
+    parser.add_argument("--seed", type=positive_int(0), default=0, metavar="S",
                         help="random seed (>= 0, default 0)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.set_defaults(handler=command_dsmc)

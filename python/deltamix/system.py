@@ -161,15 +161,15 @@ class System:
         self._alpha = _matrix("collisions.alpha", alpha, s)
         if np.any(self._alpha <= 0.0) or np.any(self._alpha > 1.0):
             bad = self._alpha[(self._alpha <= 0.0) | (self._alpha > 1.0)][0]
-            raise SystemError("collisions.alpha", f"must be in (0, 1], got {bad!r}")
+            raise SystemError("collisions.alpha", f"must be in (0, 1], got {float(bad)!r}")
         self._delta = _matrix("collisions.delta", delta, s)
         if np.any(self._delta < 0.0):
-            raise SystemError("collisions.delta", f"must be >= 0, got {self._delta[self._delta < 0.0][0]!r}")
+            raise SystemError("collisions.delta", f"must be >= 0, got {float(self._delta[self._delta < 0.0][0])!r}")
         self._chi_user = None
         if chi is not None:
             self._chi_user = _matrix("chi", chi, s)
             if np.any(self._chi_user <= 0.0):
-                raise SystemError("chi", f"must be > 0, got {self._chi_user[self._chi_user <= 0.0][0]!r}")
+                raise SystemError("chi", f"must be > 0, got {float(self._chi_user[self._chi_user <= 0.0][0])!r}")
 
     # -- construction from and to files ---------------------------------------------------
 
