@@ -13,13 +13,13 @@ import csv
 import json
 import math
 import sys
-import time
 from pathlib import Path
 from typing import List, Optional, Sequence
 
 import numpy as np
 
 from . import __version__, sonine, theory
+from .progress import CollisionProgress
 from .system import System, SystemError
 
 EXIT_BAD_INPUT = 2
@@ -191,38 +191,6 @@ def command_theory(args) -> int:
     return 0
 
 
-class _ProgressBar:
-    """A progress bar on stderr, redrawn at most every 0.2 s (only when stderr is a terminal)."""
-
-    def __init__(self, label: str):
-        self.label = label
-        self.enabled = sys.stderr.isatty()
-        self.start = time.perf_counter()
-        self.last = 0.0
-
-    def __call__(self, done: int, total: int) -> None:
-        if not self.enabled:
-            return
-        now = time.perf_counter()
-        if now - self.last < 0.2 and done < total:
-            return
-        self.last = now
-        fraction = done / total if total else 1.0
-        filled = int(30 * fraction)
-        elapsed = now - self.start
-        sys.stderr.write(
-            f"\r{self.label} [{'#' * filled}{'.' * (30 - filled)}] {100 * fraction:5.1f}%  "
-            f"{done:.3g}/{total:.3g} collisions  {elapsed:.1f} s"
-        )
-        if done >= total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.enabled and self.last:
-            sys.stderr.write("\n")
-
-
 def _md_table(result) -> str:
     averages = result.averages()
     system = result.system
@@ -281,7 +249,7 @@ def command_md(args) -> int:
     for option, path in (("--checkpoint", args.checkpoint), ("--snapshots", args.snapshots), ("--gij", args.gij)):
         if path is not None and not Path(path).resolve().parent.is_dir():
             raise UsageError(f"{option}: directory does not exist: {Path(path).resolve().parent}")
-    progress = _ProgressBar("md")
+    progress = CollisionProgress("md")
     try:
         result = md.run(
             system, args.particles, args.collisions_per_particle, args.seed,

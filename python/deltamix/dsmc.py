@@ -39,13 +39,14 @@ import math
 import sys
 import time
 from dataclasses import dataclass
-from typing import Optional, Sequence, TextIO
+from typing import Optional, Sequence
 
 import numpy as np
 from scipy import special
 
 from . import __version__, theory
 from ._core import Dsmc as _Engine
+from .progress import CollisionProgress
 from .results import SimulationResult, TimeSeries
 from .system import System
 
@@ -87,36 +88,6 @@ def mean_collision_frequency(system: System, partial_temperatures: Sequence[floa
     mean_speed = np.sqrt(2.0 * (spread[:, None] + spread[None, :])) * math.gamma((d + 1) / 2) / math.gamma(d / 2)
     per_pair = density * system.fractions[None, :] * system.chi * system.sigma ** (d - 1) * b_1 * mean_speed
     return float(system.fractions @ per_pair.sum(axis=1))
-
-
-class _ProgressBar:
-    """A collision-count bar on a text stream, redrawn at most once a second."""
-
-    width = 30
-
-    def __init__(self, total: int, stream: TextIO):
-        self.total, self.stream = total, stream
-        self.start = time.monotonic()
-        self.last = -1.0
-
-    def draw(self, done: int, force: bool = False) -> None:
-        now = time.monotonic()
-        if not force and now - self.last < 1.0:
-            return
-        self.last = now
-        fraction = done / self.total if self.total else 1.0
-        elapsed = now - self.start
-        eta = elapsed * (1.0 - fraction) / fraction if fraction > 0 else float("nan")
-        filled = int(self.width * fraction)
-        eta_text = f"{eta:6.0f} s" if math.isfinite(eta) else "     ? s"
-        self.stream.write(f"\rdsmc [{'#' * filled}{'.' * (self.width - filled)}] {100 * fraction:5.1f}%  "
-                          f"{done:.3e}/{self.total:.3e} collisions  {elapsed:6.0f} s elapsed  ETA {eta_text}")
-        self.stream.flush()
-
-    def close(self, done: int) -> None:
-        self.draw(done, force=True)
-        self.stream.write("\n")
-        self.stream.flush()
 
 
 def _check_count(name: str, value, minimum: int) -> int:
@@ -216,21 +187,22 @@ def run(
     interrupted = False
     stop = "collisions"
     chunks = []
-    bar = _ProgressBar(total, sys.stderr) if progress else None
+    bar = CollisionProgress("dsmc", sys.stderr, enabled=True) if progress else None
     step = max(total // 200, 1) if bar else total
     try:
         while engine.collisions < total:
             stop, interrupted = engine.advance(min(total, engine.collisions + step))
             chunks.append(engine.take_samples())
             if bar:
-                bar.draw(engine.collisions)
+                bar(engine.collisions, total)
             if stop != "collisions":
                 break
     except KeyboardInterrupt:
         interrupted = True
     finally:
         if bar:
-            bar.close(engine.collisions)
+            bar(engine.collisions, total, force=True)
+            bar.close()
     wall_seconds = time.perf_counter() - started
     if stop == "stalled":
         raise RuntimeError(
