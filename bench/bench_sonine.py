@@ -7,20 +7,13 @@ Maxwellian solver on the same grids.
 
 import argparse
 import os
-import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from bench_theory import grid, ternary_grid  # noqa: E402
+from bench_theory import grid, rate, ternary_grid  # noqa: E402
 
 from deltamix import sonine, theory  # noqa: E402
-
-
-def rate(function, systems):
-    start = time.perf_counter()
-    function(systems)
-    return len(systems) / (time.perf_counter() - start)
 
 
 def main():
