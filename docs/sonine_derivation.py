@@ -46,21 +46,26 @@ VAR_X, VAR_Y = w / 2, p * q * w / 2
 
 def angular(k: int, m: int):
     """∫dσ̂ Θ(σ̂·ĝ)(σ̂·ĝ)^k (σ̂·c1)^m: m = 0: B_k; m = 1: B_{k+1} ĝ·c1;
-    m = 2: B_k/(k+d) [c1² + k (ĝ·c1)²]  (∫ u^k σ̂σ̂ = B_k/(k+d)(1 + k ĝĝ): trace B_k, ĝĝ part B_{k+2})."""
+    m = 2: B_k/(k+d) [c1² + k (ĝ·c1)²]  (∫ u^k σ̂σ̂ = B_k/(k+d)(1 + k ĝĝ): trace B_k, ĝĝ part B_{k+2});
+    m = 3: B_{k+3}(ĝ·c1)³ + 3(ĝ·c1)|c1⊥|² B_{k+1}/(k+1+d)  (σ̂ = uĝ + sqrt(1−u²)n̂, n̂ uniform ⊥ ĝ:
+    ⟨(n̂·c1⊥)²⟩ = |c1⊥|²/(d−1), odd powers vanish, ∫u^{k+1}(1−u²) = B_{k+1} − B_{k+3} = B_{k+1}(d−1)/(k+1+d))."""
     if m == 0:
         return B[k]
     if m == 1:
         return B[k + 1] * GC1
-    return B[k] / (k + d) * (C1SQ + k * GC1**2)
+    if m == 2:
+        return B[k] / (k + d) * (C1SQ + k * GC1**2)
+    assert m == 3
+    return B[k + 3] * GC1**3 + 3 * GC1 * (C1SQ - GC1**2) * B[k + 1] / (k + 1 + d)
 
 
 def collision_integrand(order: int):
-    """F_h for h = c^order (2 or 4) after the σ̂ integral: s = G u, ω = b G u + e,
-    D = c1'² − c1² = −2ω(σ̂·c1) + ω²; Δh = D (c²) or 2c1²D + D² (c⁴)."""
+    """F_h for h = c^order (2, 4 or 6) after the σ̂ integral: s = G u, ω = b G u + e,
+    D = c1'² − c1² = −2ω(σ̂·c1) + ω²; Δh = D (c²), 2c1²D + D² (c⁴) or 3c1⁴D + 3c1²D² + D³ (c⁶)."""
     u, sc1, c1sq = sp.symbols("u sc1 c1sq")
     omega = b * G * u + e
     D = -2 * omega * sc1 + omega**2
-    dh = D if order == 2 else 2 * c1sq * D + D**2
+    dh = {2: D, 4: 2 * c1sq * D + D**2, 6: 3 * c1sq**2 * D + 3 * c1sq * D**2 + D**3}[order]
     result = 0
     for (pu, pm), coefficient in sp.Poly(sp.expand(G * u * dh), u, sc1).terms():
         result += coefficient * angular(pu, pm)
@@ -178,9 +183,190 @@ def check_limits():
     print("one component, Δ = 0: the HCS a2 is van Noije–Ernst's 16(1−α)(1−2α²)/(9+24d−α(41−8d)+30α²(1−α))")
 
 
-def main():
+# --- the second Sonine approximation (a2 and a3; docs/sonine.md §8) -----------------------------------
+
+
+def S3(x):
+    """L_3^{(d/2−1)}(x): orthogonal to 1, x and x² under x ~ Gamma(d/2)."""
+    return -x**3 / 6 + (d + 4) * x**2 / 4 - (d + 2) * (d + 4) * x / 8 + d * (d + 2) * (d + 4) / 48
+
+
+SONINE_POLYNOMIALS = {2: S2, 3: S3}
+ORDERS = (2, 4, 6)
+
+
+def sonine_part(maxwell, n: int, variable):
+    """The L_n-weighted average from the Maxwellian one. With φ_M(c; p) = (πp)^{−d/2} exp(−c²/p),
+    Taylor's series φ_M(c; p(1+t)) = φ_M (1+t)^{−d/2} exp(x t/(1+t)), x = c²/p, is the generating
+    function of the Laguerre polynomials at −t: (p^n/n!) ∂^n_p φ_M = (−1)^n L_n^{(d/2−1)}(x) φ_M.
+    The integrand does not depend on p (b and e fixed), so ⟨F L_n⟩ = (−1)^n (p^n/n!) ∂^n_p ⟨F⟩."""
+    return (-1) ** n * variable**n / sp.factorial(n) * sp.diff(maxwell, variable, n)
+
+
+def to_compact(expression, order: int):
+    """Φ(p, q, e) is homogeneous: Φ(λp, λq, √λ e) = λ^{(order+1)/2} Φ (velocities scale as √λ), so
+    Φ = C w^{(order+1)/2} P(r, b, ε) with P = Φ(r, 1 − r, ε)/C. Returns P with every coefficient of
+    ε^k b^l reduced to a polynomial in r and d (asserted), and asserts Φ = C w^{(order+1)/2} P."""
+    compact = sp.expand(expression.subs({p: r, q: 1 - r, e: eps}, simultaneous=True) / C)
+    result = 0
+    for (k, l), coefficient in sp.Poly(compact, eps, b).terms():
+        reduced = sp.factor(sp.cancel(sp.together(coefficient)))
+        assert sp.denom(reduced).free_symbols == set(), (order, k, l, reduced)
+        result += sp.expand(reduced) * eps**k * b**l
+    assert_zero(expression - from_compact(result, order), f"homogeneity of the c^{order} part", trials=4)
+    return result
+
+
+def from_compact(polynomial, order: int):
+    """C w^{(order+1)/2} P(p/w, b, e/√w): the compact form back in p, q, e."""
+    return C * w ** sp.Rational(order + 1, 2) * polynomial.subs({r: p / w, eps: e / sp.sqrt(w)}, simultaneous=True)
+
+
+def compact_derivative(polynomial, order: int, n: int, variable):
+    """The compact form of sonine_part(Φ, n, variable) for Φ = from_compact(polynomial, order):
+    differentiate the (small) compact expression, then set w = 1 (r = p, ε = e) — exact by the
+    homogeneity of p^n ∂^n_p."""
+    derivative = sonine_part(from_compact(polynomial, order), n, variable)
+    at_unit_w = derivative.subs({p: r, q: 1 - r, e: eps}, simultaneous=True) / C
+    result = 0
+    for (k, l), coefficient in sp.Poly(sp.expand(sp.simplify(at_unit_w)), eps, b).terms():
+        reduced = sp.factor(sp.cancel(sp.together(coefficient)))
+        assert sp.denom(reduced).free_symbols == set(), (order, n, k, l, reduced)
+        result += sp.expand(reduced) * eps**k * b**l
+    return result
+
+
+#: Name of each compact polynomial of the second Sonine approximation: for h = c^order, the
+#: Maxwellian part M{order}, and the parts multiplying a{n}_i (own, "i") and a{n}_j (partner, "j").
+def second_order_names():
+    names = []
+    for order in ORDERS:
+        names.append((f"M{order}", order, 0, None))
+        for n in (2, 3):
+            names += [(f"A{n}i{order}", order, n, "i"), (f"A{n}j{order}", order, n, "j")]
+    return names
+
+
+def derive_second_order(direct_checks: bool = True):
+    """Every pair polynomial of the second Sonine approximation, in compact form, with checks:
+    the first-Sonine ones equal the transcribed COMPACT forms exactly; the a3 parts of h = c², c⁴
+    and the a2 part of h = c⁶ equal the averages computed directly with the L_n weights; all are
+    homogeneous as assumed by to_compact."""
+    compact = {}
+    for order in ORDERS:
+        integrand = collision_integrand(order)
+        maxwell = sp.expand(gaussian_average(integrand))
+        compact[f"M{order}"] = to_compact(maxwell, order)
+        for n in (2, 3):
+            for side, variable in (("i", p), ("j", q)):
+                compact[f"A{n}{side}{order}"] = compact_derivative(compact[f"M{order}"], order, n, variable)
+                if direct_checks and not (n == 2 and order < 6) and not (n == 3 and order == 6):
+                    # (first-Sonine parts: derive(); c⁶·L3: slow, covered by the identity)
+                    weight = SONINE_POLYNOMIALS[n](C1SQ / p if side == "i" else C2SQ / q)
+                    direct = gaussian_average(integrand * weight)
+                    assert_zero(direct - from_compact(compact[f"A{n}{side}{order}"], order),
+                                f"Φ^({side},{n})[c^{order}] direct vs derivative", trials=4)
+        print(f"h = c^{order}: Maxwellian part, a2 and a3 parts derived", flush=True)
+    # The first-Sonine forms are the same polynomials (so with a3 = 0 the new theory is the old one).
+    for new, old in (("M2", "M2"), ("A2i2", "S2i"), ("A2j2", "S2j"), ("M4", "M4"), ("A2i4", "S4i"), ("A2j4", "S4j")):
+        assert sp.expand(compact[new] - COMPACT[old]) == 0, (new, old)
+    print("a3 = 0: the c² and c⁴ polynomials are exactly the first-Sonine ones (M2, S2i, S2j, M4, S4i, S4j)")
+    return compact
+
+
+def check_second_order_limits(compact):
+    """One component, Δ = 0 (p = q: r = 1/2, b = (1+α)/2, ε = 0): the cooling rate's a3 factor and
+    the linear homogeneous cooling state (a2, a3). Returns the HCS (a2, a3) as functions of α, d."""
+    alpha, a2, a3 = sp.symbols("alpha a2 a3")
+    one = {r: sp.Rational(1, 2), b: (1 + alpha) / 2, eps: 0}
+    total = {}
+    for order in ORDERS:
+        total[order] = [sp.factor(compact[f"M{order}"].subs(one))] + [
+            sp.factor((compact[f"A{n}i{order}"] + compact[f"A{n}j{order}"]).subs(one)) for n in (2, 3)]
+    m2, s2, s3 = total[2]
+    assert sp.simplify(s2 / m2 - sp.Rational(3, 16)) == 0 and sp.simplify(s3 / m2 - sp.Rational(1, 64)) == 0
+    print("one component, Δ = 0: ζ* ∝ (1 − α²)(1 + 3a2/16 + a3/64)")
+    # HCS: ∫c^{2n}J = −nζ⟨c^{2n}⟩, ⟨c⁴⟩ ∝ 1 + a2, ⟨c⁶⟩ ∝ 1 + 3a2 − a3; in the compact units (w = 2
+    # is common to all) ∫c^{2n}J ∝ 2^n·poly, ζ ∝ −(2/d)·poly2. Linear in (a2, a3).
+    mu = {order: total[order][0] + a2 * total[order][1] + a3 * total[order][2] for order in ORDERS}
+    four = sp.expand(2 * mu[4] - (d + 2) * (mu[2] + a2 * total[2][0]))
+    six = sp.expand(4 * mu[6] - sp.Rational(3, 2) * (d + 2) * (d + 4) * (mu[2] + (3 * a2 - a3) * total[2][0]))
+    solution = sp.solve([four, six], [a2, a3], dict=True)[0]
+    return sp.factor(solution[a2]), sp.factor(solution[a3]), total
+
+
+def python_source(compact) -> str:
+    """The generated module python/deltamix/_sonine_pairs.py: every polynomial as Horner forms in
+    ε and b with coefficients polynomial in r and d (numpy elementwise)."""
+    lines = [
+        '"""Pair polynomials of the second Sonine approximation — GENERATED by docs/sonine_derivation.py',
+        "(`python docs/sonine_derivation.py --write-module`); do not edit by hand.",
+        "",
+        "For a pair (i, j): r = p_i/(p_i+p_j), b = μ_ji(1+α_ij), ε = 2μ_ji Δ*_ij/sqrt(p_i+p_j). For h = c^n",
+        "(n = 2, 4, 6) the pair collision moment Φ_ij[h] is C_d w^{(n+1)/2} [Mn + Σ_k (a_k,i Aki n + a_k,j Akj n)]",
+        "(k = 2, 3: the Sonine coefficients a2 and a3 of species i and of its partner j); docs/sonine.md §8.",
+        '"""',
+        "",
+        "import math",
+        "",
+        "_ROOT_PI = math.sqrt(math.pi)",
+        "",
+        "#: The order of the polynomials returned by :func:`pair_polynomials`.",
+        f"NAMES = {tuple(name for name, *_ in second_order_names())!r}",
+        "",
+        "",
+        "def pair_polynomials(d, r, b, eps):",
+        '    """The 15 pair polynomials of NAMES, elementwise over arrays r, b, eps; d = 2 or 3 (any d > 1)."""',
+    ]
+    degree = max(sp.Poly(sp.expand(compact[name]), eps, b).total_degree() for name, *_ in second_order_names())
+    lines.append(f"    e = [1.0, eps] + [None] * {degree - 1}")
+    lines.append(f"    g = [1.0, b] + [None] * {degree - 1}")
+    lines.append(f"    for k in range(2, {degree + 1}):")
+    lines.append("        e[k], g[k] = e[k - 1] * eps, g[k - 1] * b")
+    for name, *_ in second_order_names():
+        expression = sp.expand(compact[name])
+        by_power = sp.Poly(expression, eps, b)
+        terms = []
+        for (k, l), coefficient in sorted(by_power.terms()):
+            coefficient = sp.expand(coefficient)
+            root_pi = coefficient.coeff(sp.sqrt(sp.pi))
+            if root_pi != 0:
+                assert sp.expand(coefficient - root_pi * sp.sqrt(sp.pi)) == 0
+                coefficient, prefix = root_pi, "_ROOT_PI * "
+            else:
+                prefix = ""
+            polynomial = sp.horner(sp.expand(coefficient), wrt=r)
+            factors = "".join(f" * {v}[{n}]" for v, n in (("e", k), ("g", l)) if n > 0)
+            terms.append(f"{prefix}({sp.pycode(polynomial)}){factors}")
+        body = "\n        + ".join(terms)
+        lines.append(f"    {name.lower()} = (\n        {body}\n    )")
+    lines.append("    return (" + ", ".join(name.lower() for name, *_ in second_order_names()) + ")")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None):
+    import argparse
+    from pathlib import Path
+
+    parser = argparse.ArgumentParser(description="derive and check the Sonine collision moments")
+    parser.add_argument("--write-module", action="store_true",
+                        help="(re)write python/deltamix/_sonine_pairs.py from the derived polynomials")
+    parser.add_argument("--skip-direct", action="store_true", help="skip the slow direct L_n-weighted checks")
+    args = parser.parse_args(argv)
     derive()
     check_limits()
+    compact = derive_second_order(direct_checks=not args.skip_direct)
+    hcs_a2, hcs_a3, _ = check_second_order_limits(compact)
+    print(f"one component, Δ = 0, linear HCS: a2 = {hcs_a2}\n  a3 = {hcs_a3}")
+    source = python_source(compact)
+    target = Path(__file__).resolve().parent.parent / "python" / "deltamix" / "_sonine_pairs.py"
+    if args.write_module:
+        target.write_text(source)
+        print(f"wrote {target}")
+    elif not target.exists() or target.read_text() != source:
+        raise SystemExit(f"{target} is not what this derivation generates: run with --write-module")
+    else:
+        print(f"{target} is up to date")
     print("\nCompact pair polynomials (deltamix/sonine.py, docs/sonine.md):")
     for name, expression in COMPACT.items():
         print(f"  {name} = {sp.collect(sp.expand(expression), [eps, b])}")

@@ -115,11 +115,14 @@ def _theory_table(result: theory.SteadyState) -> str:
         lines.append(f"  (1−α)² T*     = {result.scaled_temperature:.10g}")
     if result.T_ratio is not None:
         lines.append(f"  T_1/T_2       = {result.T_ratio:.10g}")
-    measured = "max |ζ*_i|, |ξ*_i|" if result.kurtosis is not None else "max |ζ*_i|"
+    measured = "max |ζ*_i|" + (", |ξ*_i|" if result.kurtosis is not None else "") + (
+        ", |η*_i|" if result.a3 is not None else "")
     lines.append(f"  residual      = {result.residual:.3g}    ({measured}; converged: {result.converged})")
     header = ["species", "mass", "diameter", "x_i", "gamma_i", "T_i/(m̄Δ²/2)"]
     if result.kurtosis is not None:
         header.append("kurtosis_i")
+    if result.a3 is not None:
+        header.append("a3_i")
     rows = []
     for i in range(system.species):
         row = [
@@ -128,6 +131,8 @@ def _theory_table(result: theory.SteadyState) -> str:
         ]
         if result.kurtosis is not None:
             row.append(f"{result.kurtosis[i]:.6f}")
+        if result.a3 is not None:
+            row.append(f"{result.a3[i]:.6f}")
         rows.append(row)
     widths = [max(len(h), *(len(r[k]) for r in rows)) for k, h in enumerate(header)]
     lines += ["", "  " + _format_row(header, widths)] + ["  " + _format_row(r, widths) for r in rows]
@@ -143,11 +148,12 @@ def _sweep_rows(system: System, name: str, values: np.ndarray, approximation: st
         raise UsageError(f"--vary: {error}") from None
     reasons = [theory.why_no_steady_state(s) for s in systems]
     solvable = [s for s, reason in zip(systems, reasons) if reason is None]
-    if approximation == "sonine":
+    if approximation in sonine.APPROXIMATION_NAMES.values():
         # The Sonine branch can be lost for strongly non-Gaussian mixtures: note those values.
         states = []
         indices = [k for k, reason in enumerate(reasons) if reason is None]
-        for index, state in zip(indices, sonine.steady_states(solvable, strict=False)):
+        order = 1 if approximation == "sonine" else 2
+        for index, state in zip(indices, sonine.steady_states(solvable, strict=False, order=order)):
             if isinstance(state, theory.NoSteadyStateError):
                 reasons[index] = str(state).split("; use ")[0]
             else:
@@ -161,6 +167,8 @@ def _sweep_rows(system: System, name: str, values: np.ndarray, approximation: st
         row.update({f"gamma_{i + 1}": None for i in range(system.species)})
         if approximation != "maxwellian":
             row.update({f"kurtosis_{i + 1}": None for i in range(system.species)})
+        if approximation == "sonine2":
+            row.update({f"a3_{i + 1}": None for i in range(system.species)})
         row.update(residual=None, converged=False, note=reason or "")
         if reason is None:
             result = next(solved)
@@ -169,6 +177,8 @@ def _sweep_rows(system: System, name: str, values: np.ndarray, approximation: st
             row.update({f"gamma_{i + 1}": float(g) for i, g in enumerate(result.gamma)})
             if result.kurtosis is not None:
                 row.update({f"kurtosis_{i + 1}": float(k) for i, k in enumerate(result.kurtosis)})
+            if result.a3 is not None:
+                row.update({f"a3_{i + 1}": float(a) for i, a in enumerate(result.a3)})
         rows.append(row)
     return rows
 

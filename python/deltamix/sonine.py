@@ -50,7 +50,7 @@ from typing import List, Sequence
 
 import numpy as np
 
-from . import theory
+from . import _sonine_pairs, theory
 from .system import System
 
 __all__ = [
@@ -62,8 +62,14 @@ __all__ = [
     "moment_rates_at",
     "moment_coefficients",
     "moment_coefficients_at",
+    "second_order_coefficients",
+    "second_order_coefficients_at",
+    "second_order_rates",
+    "second_order_rates_at",
+    "sonine_distribution_factor",
     "steady_state",
     "steady_states",
+    "APPROXIMATION_NAMES",
     "RESIDUAL_TOLERANCE",
 ]
 
@@ -134,11 +140,55 @@ class _Pairs:
     dim: int
     batch: "theory._Batch"  # masses, fractions, m̄, K_ij, μ_ji, α_ij, Δ_ij/Δ — the Maxwellian theory's own
     prefactor: float  # C_d = π^{(d−1)/2}/Γ(d/2)
+    order: int = 1  # 1: first Sonine (a2), 2: second Sonine (a2, a3)
 
     @classmethod
-    def of(cls, systems: Sequence[System]) -> "_Pairs":
+    def of(cls, systems: Sequence[System], order: int = 1) -> "_Pairs":
         dim = systems[0].dim
-        return cls(dim, theory._Batch.of(systems), math.pi ** ((dim - 1) / 2.0) / math.gamma(dim / 2.0))
+        return cls(dim, theory._Batch.of(systems), math.pi ** ((dim - 1) / 2.0) / math.gamma(dim / 2.0), order)
+
+    def _pair_geometry(self, gamma: np.ndarray, delta_star: np.ndarray):
+        batch = self.batch
+        p = batch.mean_mass[:, None] * gamma / batch.masses  # p_i = 1/θ_i, (N, s)
+        p_i, p_j = p[:, :, None], p[:, None, :]
+        w = p_i + p_j
+        root_w = np.sqrt(w)
+        mu = batch.mu_ji
+        return p_i, w, root_w, p_i / w, mu * (1.0 + batch.alpha), 2.0 * mu * delta_star / root_w
+
+    def second_order_coefficients(self, gamma: np.ndarray, delta_star: np.ndarray):
+        """The rates of the second Sonine approximation as affine functions of
+        ``a = (a2_1 … a2_s, a3_1 … a3_s)``: ``ζ* = z0 + Z a``, ``ξ* = x0 + X a``, ``η* = y0 + Y a``.
+
+        Shapes: z0, x0, y0 (N, s); Z, X, Y (N, s, 2s). The pair polynomials are the generated ones
+        of :mod:`deltamix._sonine_pairs` (docs/sonine_derivation.py)."""
+        batch, d = self.batch, self.dim
+        p_i, w, root_w, r, kick, eps = self._pair_geometry(gamma, delta_star)
+        values = dict(zip(_sonine_pairs.NAMES, _sonine_pairs.pair_polynomials(float(d), r, kick, eps)))
+        s = gamma.shape[1]
+        diagonal = np.arange(s)
+        base = batch.weight * self.prefactor * root_w
+        results = []
+        for order, moment_norm in ((2, d / 2.0), (4, d * (d + 2.0) / 4.0), (6, d * (d + 2.0) * (d + 4.0) / 8.0)):
+            # −(1/⟨c^n⟩_M,i) Σ_j K_ij Φ_ij[c^n] with ⟨c^n⟩_M,i = moment_norm·p_i^{n/2}, Φ ∝ w^{(n+1)/2}
+            factor = -base * w ** (order // 2) / (moment_norm * p_i ** (order // 2))
+            vector = np.sum(factor * values[f"M{order}"], axis=2)
+            matrix = np.zeros(gamma.shape + (2 * s,))
+            for k, n in enumerate((2, 3)):
+                block = factor * values[f"A{n}j{order}"]
+                block[:, diagonal, diagonal] += np.sum(factor * values[f"A{n}i{order}"], axis=2)
+                matrix[:, :, k * s:(k + 1) * s] = block
+            results += [vector, matrix]
+        return tuple(results)
+
+    def linear_forms(self, gamma: np.ndarray, delta_star: np.ndarray):
+        """``(z0, Z, h0, H)``: the cooling rates ``ζ* = z0 + Z a`` and the higher-moment rates
+        ``h0 + H a`` whose vanishing fixes the Sonine coefficients ``a`` — a = a2 and H = X (ξ*)
+        at order 1; a = (a2, a3) and H = (X; Y) (ξ*, η*) at order 2."""
+        if self.order == 1:
+            return self.coefficients(gamma, delta_star)
+        z0, Z, x0, X, y0, Y = self.second_order_coefficients(gamma, delta_star)
+        return z0, Z, np.concatenate([x0, y0], axis=1), np.concatenate([X, Y], axis=1)
 
     def coefficients(self, gamma: np.ndarray, delta_star: np.ndarray):
         """The rates as affine functions of the a2: ``ζ* = z0 + Z a2`` and ``ξ* = x0 + X a2``.
@@ -226,6 +276,58 @@ def moment_rates(system: System, gamma: Sequence[float], T_star: float, a2: Sequ
     return moment_rates_at(system, gamma, _delta_star_of(system, T_star), a2)
 
 
+def second_order_coefficients_at(system: System, gamma: Sequence[float], delta_star):
+    """The rates of the second Sonine approximation as affine functions of the Sonine
+    coefficients ``a = (a2_1 … a2_s, a3_1 … a3_s)``: returns ``(z0, Z, x0, X, y0, Y)`` with
+    ``ζ* = z0 + Z a``, ``ξ* = x0 + X a``, ``η* = y0 + Y a`` (vectors (s,), matrices (s, 2s)), at
+    temperature ratios ``gamma`` and reduced injection velocities ``delta_star`` = Δ_ij/v_th."""
+    s = system.species
+    gamma = _vector("gamma", gamma, s, positive=True)
+    delta_star = np.asarray(delta_star, dtype=float)
+    if delta_star.shape != (s, s) or not np.all(np.isfinite(delta_star)) or np.any(delta_star < 0):
+        raise ValueError(f"delta_star: must be an {s}×{s} array of finite numbers >= 0")
+    pairs = _Pairs.of([system], order=2)
+    return tuple(v[0] for v in pairs.second_order_coefficients(gamma[None, :], delta_star[None, :, :]))
+
+
+def second_order_coefficients(system: System, gamma: Sequence[float], T_star: float):
+    """:func:`second_order_coefficients_at` at reduced temperature ``T_star``."""
+    return second_order_coefficients_at(system, gamma, _delta_star_of(system, T_star))
+
+
+def second_order_rates_at(system: System, gamma: Sequence[float], delta_star, a2: Sequence[float],
+                          a3: Sequence[float]):
+    """:func:`second_order_rates` at given reduced injection velocities ``delta_star`` (s, s)."""
+    z0, Z, x0, X, y0, Y = second_order_coefficients_at(system, gamma, delta_star)
+    a = np.concatenate([_vector("a2", a2, system.species), _vector("a3", a3, system.species)])
+    return z0 + Z @ a, x0 + X @ a, y0 + Y @ a
+
+
+def second_order_rates(system: System, gamma: Sequence[float], T_star: float, a2: Sequence[float],
+                       a3: Sequence[float]):
+    """The second Sonine approximation's cooling rates ``ζ*_i``, fourth-moment rates ``ξ*_i`` and
+    sixth-moment rates ``η*_i`` (each (s,); η*_i = −(8θ_i³/(d(d+2)(d+4))) Σ_j ∫dc c⁶ J*_ij, the
+    decay rate of ⟨c⁶⟩_i in units of its Maxwellian value), linear in the Sonine coefficients
+    ``a2`` (the kurtoses) and ``a3``. With ``a3 = 0``, ζ*_i and ξ*_i are those of
+    :func:`moment_rates`."""
+    return second_order_rates_at(system, gamma, _delta_star_of(system, T_star), a2, a3)
+
+
+def sonine_distribution_factor(dim: int, x, a2, a3=0.0):
+    """``1 + a2 S2(x) + a3 S3(x)`` at ``x = θc²``: the ratio φ_i/φ_M,i of the Sonine distribution.
+    ``S3(x) = −x³/6 + (d+4)x²/4 − (d+2)(d+4)x/8 + d(d+2)(d+4)/48`` (Laguerre L_3^{(d/2−1)})."""
+    x = np.asarray(x, dtype=float)
+    s3 = -x**3 / 6.0 + (dim + 4) * x * x / 4.0 - (dim + 2) * (dim + 4) * x / 8.0 + dim * (dim + 2) * (dim + 4) / 48.0
+    return 1.0 + a2 * sonine_polynomial(dim, x) + a3 * s3
+
+
+def _positive_in_thermal_range(dim: int, a2: np.ndarray, a3: np.ndarray) -> bool:
+    """Whether every ``1 + a2_i S2 + a3_i S3`` stays ≥ 0 on the thermal range 0 ≤ θc² ≤ (d+2)/2
+    (at order 1 this is :func:`kurtosis_range`)."""
+    x = np.linspace(0.0, (dim + 2) / 2.0, 201)
+    return bool(np.all(sonine_distribution_factor(dim, x[None, :], a2[:, None], a3[:, None]) >= 0.0))
+
+
 # --- the steady state ------------------------------------------------------------------------
 
 
@@ -234,7 +336,7 @@ def _take(pairs: _Pairs, rows: np.ndarray) -> _Pairs:
     return _Pairs(pairs.dim, theory._Batch(
         batch.dim, batch.masses[rows], batch.fractions[rows], batch.mean_mass[rows], batch.weight[rows],
         batch.mu_ji[rows], batch.alpha[rows], batch.delta_unit[rows],
-    ), pairs.prefactor)
+    ), pairs.prefactor, pairs.order)
 
 
 def _solve_linear(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -257,16 +359,17 @@ def _solve_linear(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
 def _evaluate(pairs: _Pairs, unknowns: np.ndarray, coupling: np.ndarray):
     """Unknowns (N, s): y_k = log(γ_k/γ_s) for k < s, then log t (t = 1/sqrt(T*)).
 
-    The a2 are eliminated (ξ* = 0 exactly, an s×s linear solve); returns the s remaining
-    equations ζ*_i (N, s) and the a2 (N, s). In ζ*_i the a2 are scaled by ``coupling`` (N,):
-    1 is the Sonine theory, 0 the Maxwellian one (eq. 3.3), in between the continuation path."""
+    The Sonine coefficients are eliminated (ξ* = 0, and at order 2 η* = 0, exactly: an s×s or
+    2s×2s linear solve); returns the s remaining equations ζ*_i (N, s) and the coefficients (N, s)
+    = a2 or (N, 2s) = (a2, a3). In ζ*_i they are scaled by ``coupling`` (N,): 1 is the Sonine
+    theory, 0 the Maxwellian one (eq. 3.3), in between the continuation path."""
     free = unknowns.shape[1] - 1
     gamma = theory._gamma_from_logs(pairs.batch.fractions, unknowns[:, :free])
     t = np.exp(unknowns[:, free])
-    z0, Z, x0, X = pairs.coefficients(gamma, pairs.delta_star(t))
-    a2 = _solve_linear(X, -x0)
-    zeta = z0 + coupling[:, None] * np.einsum("nik,nk->ni", Z, a2)
-    return zeta, a2
+    z0, Z, h0, H = pairs.linear_forms(gamma, pairs.delta_star(t))
+    a = _solve_linear(H, -h0)
+    zeta = z0 + coupling[:, None] * np.einsum("nik,nk->ni", Z, a)
+    return zeta, a
 
 
 def _norm(zeta: np.ndarray) -> np.ndarray:
@@ -363,24 +466,40 @@ def _continue(pairs: _Pairs, start: np.ndarray):
     return unknowns, reached, norm
 
 
-def _no_sonine_state(system: System, maxwellian_a2: np.ndarray, reached: float) -> str:
+#: Per order: the approximation's name in SteadyState/JSON/CLI and its name in messages.
+APPROXIMATION_NAMES = {1: "sonine", 2: "sonine2"}
+_ORDER_WORDS = {1: "first", 2: "second"}
+
+
+def _no_sonine_state(system: System, maxwellian_a2: np.ndarray, reached: float, order: int = 1) -> str:
     return (
-        "the first Sonine approximation has no steady state connected to the Maxwellian one for this "
+        f"the {_ORDER_WORDS[order]} Sonine approximation has no steady state connected to the Maxwellian one for this "
         f"mixture (its branch is lost at coupling {reached:.3f} of 1): the Maxwellian steady state implies "
         f"kurtoses a2 = {np.array2string(maxwellian_a2, precision=3)}, too far from a Gaussian for the "
         "linear Sonine closure; use approximation='maxwellian' or DSMC. Mixture: " + system.to_json()
     )
 
 
-def steady_states(systems: Sequence[System], *, strict: bool = True) -> List:
+def _check_order(order) -> int:
+    if order not in APPROXIMATION_NAMES:
+        raise ValueError(f"order: must be 1 (first Sonine, a2) or 2 (second Sonine, a2 and a3), got {order!r}")
+    return order
+
+
+def steady_states(systems: Sequence[System], *, strict: bool = True, order: int = 1) -> List:
     """Sonine steady states of many mixtures, solved together (mixtures with the same s and d
     share one vectorised iteration); the input order is kept.
 
+    ``order=1`` (the default): the first Sonine approximation, ζ*_i = ξ*_i = 0 with a2_i.
+    ``order=2``: the second Sonine approximation, ζ*_i = ξ*_i = η*_i = 0 with a2_i and a3_i
+    (3s equations; rates linear in (a2, a3), docs/sonine.md §8).
+
     The steady state is followed continuously from the Maxwellian one (eq. 3.3) by raising the
-    coupling of the a2 into ζ*_i from 0 to 1, so the root returned is the one connected to the
-    paper's theory. Each result is a :class:`deltamix.theory.SteadyState` with
-    ``approximation = "sonine"``, ``kurtosis`` = the a2_i, ``residual`` = max over i of |ζ*_i|
-    and |ξ*_i|, recomputed from :func:`moment_rates` (< 1e-10).
+    coupling of the Sonine coefficients into ζ*_i from 0 to 1, so the root returned is the one
+    connected to the paper's theory. Each result is a :class:`deltamix.theory.SteadyState` with
+    ``approximation = "sonine"`` (or ``"sonine2"``), ``kurtosis`` = the a2_i (and ``a3`` the a3_i at
+    order 2), ``residual`` = max over i of |ζ*_i|, |ξ*_i| (and |η*_i|), recomputed from
+    :func:`moment_rates` (:func:`second_order_rates`) (< 1e-10).
 
     Raises :class:`deltamix.theory.NoSteadyStateError` when the mixture has no steady state at
     all (every Δ_ij = 0: cools forever; every α_ij = 1: heats forever), or when the Sonine branch
@@ -388,8 +507,10 @@ def steady_states(systems: Sequence[System], *, strict: bool = True) -> List:
     implies |a2| of order 1). With ``strict=False`` nothing is raised: such entries of the list
     are the NoSteadyStateError instances instead.
 
-    Warns (:class:`SonineValidityWarning`) when a kurtosis falls outside :func:`kurtosis_range`.
+    Warns (:class:`SonineValidityWarning`) when a Sonine distribution turns negative in the
+    thermal range (order 1: a kurtosis outside :func:`kurtosis_range`).
     """
+    order = _check_order(order)
     systems = list(systems)
     results: List = [None] * len(systems)
     outside: List[System] = []
@@ -404,43 +525,60 @@ def steady_states(systems: Sequence[System], *, strict: bool = True) -> List:
         groups.setdefault((system.species, system.dim), []).append(index)
     for indices in groups.values():
         members = [systems[i] for i in indices]
-        pairs = _Pairs.of(members)
+        pairs = _Pairs.of(members, order=order)
         start = _start(members)
         unknowns, reached, _ = _continue(pairs, start)
         free = unknowns.shape[1] - 1
+        s = free + 1
         gamma = theory._gamma_from_logs(pairs.batch.fractions, unknowns[:, :free])
         t = np.exp(unknowns[:, free])
-        _, a2 = _evaluate(pairs, unknowns, np.ones(len(members)))
+        _, coefficients = _evaluate(pairs, unknowns, np.ones(len(members)))
         for k, system in enumerate(members):
             T_star = float(1.0 / t[k] ** 2)
+            a2 = coefficients[k, :s]
+            a3 = coefficients[k, s:] if order == 2 else None
             residual = np.inf
-            if reached[k] >= 1.0 and np.all(np.isfinite(a2[k])) and np.isfinite(T_star) and T_star > 0:
-                zeta, xi = moment_rates(system, gamma[k], T_star, a2[k])
-                residual = float(max(np.max(np.abs(zeta)), np.max(np.abs(xi))))
+            if reached[k] >= 1.0 and np.all(np.isfinite(coefficients[k])) and np.isfinite(T_star) and T_star > 0:
+                if order == 1:
+                    rates = moment_rates(system, gamma[k], T_star, a2)
+                else:
+                    rates = second_order_rates(system, gamma[k], T_star, a2, a3)
+                residual = float(max(np.max(np.abs(rate)) for rate in rates))
             if not residual < RESIDUAL_TOLERANCE:
-                maxwellian_a2 = _evaluate(_take(pairs, np.array([k])), start[k:k + 1], np.zeros(1))[1][0]
-                error = theory.NoSteadyStateError(_no_sonine_state(system, maxwellian_a2, float(reached[k])))
+                maxwellian = _evaluate(_take(pairs, np.array([k])), start[k:k + 1], np.zeros(1))[1][0]
+                error = theory.NoSteadyStateError(
+                    _no_sonine_state(system, maxwellian[:s], float(reached[k]), order))
                 if strict:
                     raise error
                 results[indices[k]] = error
                 continue
             results[indices[k]] = theory.SteadyState(
-                system, T_star, gamma[k].copy(), residual, True, approximation="sonine", kurtosis=a2[k].copy()
+                system, T_star, gamma[k].copy(), residual, True, approximation=APPROXIMATION_NAMES[order],
+                kurtosis=a2.copy(), a3=None if a3 is None else a3.copy(),
             )
-            low, high = kurtosis_range(system.dim)
-            if np.any(a2[k] < low) or np.any(a2[k] > high):
+            if order == 1:
+                low, high = kurtosis_range(system.dim)
+                if np.any(a2 < low) or np.any(a2 > high):
+                    outside.append(system)
+            elif not _positive_in_thermal_range(system.dim, a2, a3):
                 outside.append(system)
-    if outside:
+    if outside and order == 1:
         low, high = kurtosis_range(outside[0].dim)
         warnings.warn(SonineValidityWarning(
             f"{len(outside)} of {len(systems)} Sonine steady state(s) have a kurtosis outside "
             f"[{low:.3g}, {high:.3g}] (d = {outside[0].dim}), where 1 + a2 S2 turns negative in the thermal range: "
             f"the first Sonine approximation is not reliable there; first such mixture: {outside[0].to_json()}"
         ), stacklevel=2)
+    elif outside:
+        warnings.warn(SonineValidityWarning(
+            f"{len(outside)} of {len(systems)} second-Sonine steady state(s) have a distribution "
+            f"1 + a2 S2 + a3 S3 that turns negative in the thermal range 0 ≤ θc² ≤ (d+2)/2: the second Sonine "
+            f"approximation is not reliable there; first such mixture: {outside[0].to_json()}"
+        ), stacklevel=2)
     return results
 
 
-def steady_state(system: System) -> "theory.SteadyState":
-    """The Sonine steady state of one mixture: ζ*_i = ξ*_i = 0 for every species (see
-    :func:`steady_states` for the result and the errors)."""
-    return steady_states([system])[0]
+def steady_state(system: System, order: int = 1) -> "theory.SteadyState":
+    """The Sonine steady state of one mixture: ζ*_i = ξ*_i = 0 (and η*_i = 0 at ``order=2``) for
+    every species (see :func:`steady_states` for the result and the errors)."""
+    return steady_states([system], order=order)[0]

@@ -42,8 +42,9 @@ __all__ = [
 ]
 
 #: ``"maxwellian"``: eq. 3.3, the paper's theory. ``"sonine"``: the first Sonine approximation,
-#: which also predicts the kurtoses (:mod:`deltamix.sonine`, docs/sonine.md).
-APPROXIMATIONS = ("maxwellian", "sonine")
+#: which also predicts the kurtoses; ``"sonine2"``: the second Sonine approximation (a2 and a3)
+#: (:mod:`deltamix.sonine`, docs/sonine.md).
+APPROXIMATIONS = ("maxwellian", "sonine", "sonine2")
 
 #: Largest |ζ*_i| accepted as a steady state.
 RESIDUAL_TOLERANCE = 1e-10
@@ -171,7 +172,8 @@ class SteadyState:
     ``T_star`` = T/(m̄Δ²/2); ``gamma`` γ_i = T_i/T (Σ x_i γ_i = 1); ``temperatures`` T_i/(m̄Δ²/2)
     = γ_i T*; ``T_ratio`` T_1/T_2 (s = 2, else None); ``temperature_ratios`` T_i/T_j (s, s);
     ``chi`` the χ_ij used; ``residual`` max_i |ζ*_i| at the solution; ``kurtosis`` the predicted
-    κ_i (Sonine approximation only, else None).
+    κ_i (Sonine approximations only, else None); ``a3`` the third Sonine coefficients a3_i
+    (second Sonine approximation only, else None).
     """
 
     system: System
@@ -182,6 +184,7 @@ class SteadyState:
     approximation: str = "maxwellian"
     kurtosis: Optional[np.ndarray] = None
     extra: dict = field(default_factory=dict)
+    a3: Optional[np.ndarray] = None
 
     @property
     def temperatures(self) -> np.ndarray:
@@ -219,6 +222,8 @@ class SteadyState:
         }
         if self.kurtosis is not None:
             data["kurtosis"] = [float(k) for k in self.kurtosis]
+        if self.a3 is not None:
+            data["a3"] = [float(a) for a in self.a3]
         data.update(self.extra)
         return data
 
@@ -358,7 +363,8 @@ def steady_state(system: System, approximation: str = "maxwellian") -> SteadySta
 
     ``approximation``: one of :data:`APPROXIMATIONS`; ``"maxwellian"`` is eq. 3.3, the paper's
     theory; ``"sonine"`` adds the fourth-moment equations ``ξ*_i = 0`` and returns the predicted
-    kurtoses in ``kurtosis`` (:func:`deltamix.sonine.steady_state`). Raises
+    kurtoses in ``kurtosis`` (:func:`deltamix.sonine.steady_state`); ``"sonine2"`` adds the
+    sixth-moment equations ``η*_i = 0`` too, with the third Sonine coefficients in ``a3``. Raises
     :class:`NoSteadyStateError` when every Δ_ij is 0 (cooling forever), when every α_ij is 1
     (heating forever), or if no solution with max |ζ*_i| < 1e-10 is found.
     """
@@ -371,10 +377,10 @@ def steady_states(systems: Sequence[System], approximation: str = "maxwellian") 
     :func:`steady_state`; the order of the input is kept."""
     if approximation not in APPROXIMATIONS:
         raise ValueError(f"approximation: must be one of {', '.join(APPROXIMATIONS)}, got {approximation!r}")
-    if approximation == "sonine":
+    if approximation in ("sonine", "sonine2"):
         from . import sonine  # sonine builds on this module
 
-        return sonine.steady_states(systems)
+        return sonine.steady_states(systems, order=1 if approximation == "sonine" else 2)
     systems = list(systems)
     for system in systems:
         _check_has_steady_state(system)
