@@ -246,7 +246,9 @@ def test_second_order_closed_forms_agree_with_monte_carlo_of_the_collision_rule(
     # and all of Y below 7% of the row's size (noisier: second and third differences). The a2
     # columns of Z and X are the first-Sonine ones exactly (test above), pinned by
     # test_sonine.py's quadrature; the a3 column of Z is small (1/64 of ζ in one component,
-    # pinned analytically above) and only checked for agreement here.
+    # pinned analytically above) and only checked for agreement here. A 10% error in an a3 part
+    # alone (A3i_n, A3j_n) is below this resolution (mutation-checked: not caught); those parts
+    # are pinned by the derivative test above, which catches it for every one of them.
     s = system.species
     dissipative = sonine.second_order_coefficients_at(system, gamma, np.zeros((s, s)))
     size = {name: np.abs(part) + np.abs(value - part) for name, value, part in zip(names, exact, dissipative)}

@@ -38,6 +38,12 @@ Steady state: ``ζ*_i = 0`` and ``ξ*_i = 0`` for every species — 2s equations
 free γ_i (Σ x_i γ_i = 1) and the s values a2_i. The equations are linear in the a2_i, so for
 given (γ, T*) the a2_i follow from an s×s linear solve and s nonlinear equations remain, solved
 by a damped Newton iteration from the Maxwellian steady state (batched over many mixtures).
+
+The second Sonine approximation (``order=2``, ``approximation="sonine2"``; docs/sonine.md §8)
+adds ``a3_i S3(θ_i c²)`` to every species (S3 = L_3^{(d/2−1)}, which leaves ⟨c⁴⟩ and so the
+kurtosis a2 unchanged) and the sixth-moment rates ``η*_i`` to the equations (3s of them), still
+linear in (a2, a3); its pair polynomials are generated into :mod:`deltamix._sonine_pairs` by
+docs/sonine_derivation.py.
 """
 
 from __future__ import annotations
