@@ -2,7 +2,7 @@
 
 Needs sympy (``pip install sympy``); the deltamix package does not. Run::
 
-    python docs/sonine_derivation.py      # derive, check, print the polynomials (about 2 minutes)
+    python docs/sonine_derivation.py      # derive, check, print the polynomials (about 1.5 minutes)
 
 Notation (one species pair i–j, the dimensionless units of the paper's Sec. III):
   p = 1/θ_i, q = 1/θ_j, w = p + q        (φ_M,i ∝ exp(−c²/p))
@@ -22,6 +22,13 @@ Steps (each asserted):
  4. Those equal the compact S2i, S2j, S4i, S4j of deltamix/sonine.py.
  5. Limits: with a2 = 0 the cooling rate is eq. 3.3 (a3 + a14); one component, Δ = 0: the
     factor 1 + 3a2/16 and van Noije–Ernst's a2 of the homogeneous cooling state.
+ 6. The second Sonine approximation (docs/sonine.md §8): h = c⁶ too, a3 parts from
+    φ_M L_n = (−1)^n (p^n/n!) ∂^n_p φ_M, compact forms by homogeneity; the first-Sonine ones are
+    reproduced exactly, every new part equals the direct L_n-weighted average; the 15 polynomials
+    are emitted into python/deltamix/_sonine_pairs.py (--write-module; otherwise checked to be
+    up to date); one component, Δ = 0: ζ* ∝ 1 + 3a2/16 + a3/64 and the linear HCS (a2, a3).
+
+    python docs/sonine_derivation.py [--write-module] [--skip-direct]     # about 1.5 minutes
 """
 
 from __future__ import annotations
@@ -236,6 +243,25 @@ def compact_derivative(polynomial, order: int, n: int, variable):
     return result
 
 
+def direct_check(integrand, polynomial, order: int, n: int, side: str, trials: int = 3):
+    """The L_n-weighted average computed directly (weight L_n(c1²/p) or L_n(c2²/q) under the
+    Gaussian averages of step 1) equals the derivative form, at random rational points: p, q, b,
+    e and d are substituted before the average (exact rational arithmetic, much faster than the
+    symbolic average of a degree-12 polynomial)."""
+    rng = random.Random(f"direct {order} {n} {side}")
+    for _ in range(trials):
+        point = {p: sp.Rational(rng.randint(1, 40), rng.randint(1, 40)), q: sp.Rational(rng.randint(1, 40), rng.randint(1, 40)),
+                 b: sp.Rational(rng.randint(1, 40), 20), e: sp.Rational(rng.randint(0, 60), 20),
+                 d: rng.choice([2, 3, sp.Rational(7, 2)])}
+        weight = SONINE_POLYNOMIALS[n](C1SQ / p if side == "i" else C2SQ / q)
+        numeric = sp.expand((integrand * weight).subs(point))
+        direct = gaussian_average(numeric).subs(point).subs(C, 1)
+        expected = from_compact(polynomial, order).subs(point).subs(C, 1)
+        assert abs(sp.N(direct - expected, 50)) < sp.Float("1e-40") * max(1, abs(sp.N(expected, 50))), \
+            (order, n, side, point)
+    print(f"  Φ^({side},{n})[c^{order}]: direct L{n}-weighted average = derivative form", flush=True)
+
+
 #: Name of each compact polynomial of the second Sonine approximation: for h = c^order, the
 #: Maxwellian part M{order}, and the parts multiplying a{n}_i (own, "i") and a{n}_j (partner, "j").
 def second_order_names():
@@ -260,12 +286,8 @@ def derive_second_order(direct_checks: bool = True):
         for n in (2, 3):
             for side, variable in (("i", p), ("j", q)):
                 compact[f"A{n}{side}{order}"] = compact_derivative(compact[f"M{order}"], order, n, variable)
-                if direct_checks and not (n == 2 and order < 6) and not (n == 3 and order == 6):
-                    # (first-Sonine parts: derive(); c⁶·L3: slow, covered by the identity)
-                    weight = SONINE_POLYNOMIALS[n](C1SQ / p if side == "i" else C2SQ / q)
-                    direct = gaussian_average(integrand * weight)
-                    assert_zero(direct - from_compact(compact[f"A{n}{side}{order}"], order),
-                                f"Φ^({side},{n})[c^{order}] direct vs derivative", trials=4)
+                if direct_checks and not (n == 2 and order < 6):  # (first-Sonine parts: derive())
+                    direct_check(integrand, compact[f"A{n}{side}{order}"], order, n, side)
         print(f"h = c^{order}: Maxwellian part, a2 and a3 parts derived", flush=True)
     # The first-Sonine forms are the same polynomials (so with a3 = 0 the new theory is the old one).
     for new, old in (("M2", "M2"), ("A2i2", "S2i"), ("A2j2", "S2j"), ("M4", "M4"), ("A2i4", "S4i"), ("A2j4", "S4j")):
