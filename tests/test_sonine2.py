@@ -406,3 +406,16 @@ def test_second_order_robust_over_2000_random_mixtures():
     rng = np.random.default_rng(20261213)
     systems = [random_system(rng) for _ in range(2000)]
     assert check_second_order_sweep(systems) <= 0.05 * len(systems)
+
+
+@pytest.mark.validation
+def test_generated_module_is_what_the_derivation_generates():
+    # docs/sonine_derivation.py re-derives every polynomial with sympy and exits non-zero if
+    # python/deltamix/_sonine_pairs.py differs from what it would write (about 1.5 minutes).
+    pytest.importorskip("sympy")
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "docs" / "sonine_derivation.py"
+    run = subprocess.run([sys.executable, str(script), "--skip-direct"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    assert "_sonine_pairs.py is up to date" in run.stdout
