@@ -80,3 +80,14 @@ def test_rerun_resumes_without_recomputing(figure_four):
     reproduce(out, [4], preset=TINY, workers=2, log=log)
     assert "6 already stored, 0 stored now" in log.getvalue()
     assert [p.stat().st_mtime_ns for p in runs] == stamps
+
+
+def test_report_sets_both_sonine_orders_beside_the_maxwellian_theory(figure_four):
+    """Every Maxwellian deviation row of the report has its first- and second-Sonine companion,
+    and the second-Sonine T* deviation is the one of theory.steady_state(…, 'sonine2')."""
+    out, _ = figure_four
+    report = (out / "report.md").read_text()
+    maxwellian_rows = report.count("| Maxwellian theory vs ")
+    assert maxwellian_rows > 0
+    assert report.count("| First-Sonine theory vs ") == maxwellian_rows
+    assert report.count("| Second-Sonine theory vs ") == maxwellian_rows

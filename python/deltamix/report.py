@@ -65,11 +65,12 @@ def _figure_section(number: int, rows: Sequence[dict], quantity_of_panel: Sequen
                 table.append(f"| Maxwellian theory vs {method.upper()} (φ={phi:g}) | {_QUANTITY[quantity]} | {len(found)} | "
                              f"{_percent(worst['deviation'])} | {100 * worst['error']:.2f} % | {_where(worst['row'])} |")
                 any_row = True
-                sonine = deviations([d["row"] for d in found], method, quantity, reference="sonine")
-                if sonine:
-                    table.append(f"| Sonine theory vs {method.upper()} (φ={phi:g}) | {_QUANTITY[quantity]} | {len(sonine)} | "
-                                 f"{_percent(sonine[0]['deviation'])} | {100 * sonine[0]['error']:.2f} % | "
-                                 f"{_where(sonine[0]['row'])} |")
+                for reference, name in (("sonine", "First-Sonine"), ("sonine2", "Second-Sonine")):
+                    sonine = deviations([d["row"] for d in found], method, quantity, reference=reference)
+                    if sonine:
+                        table.append(f"| {name} theory vs {method.upper()} (φ={phi:g}) | {_QUANTITY[quantity]} | "
+                                     f"{len(sonine)} | {_percent(sonine[0]['deviation'])} | "
+                                     f"{100 * sonine[0]['error']:.2f} % | {_where(sonine[0]['row'])} |")
     lines += table if any_row else ["No simulation points were run for this figure (theory only)."]
     return lines + [""]
 
@@ -102,7 +103,8 @@ def _pair(row: Optional[dict], name: str) -> str:
 
 def _paper_section(all_rows: Dict[int, List[dict]], store) -> List[str]:
     lines = ["## The paper's numbers beside ours", "",
-             "| quantity | where | paper | deltamix | Sonine prediction |", "|---|---|---|---|---|"]
+             "| quantity | where | paper | deltamix | first-Sonine prediction | second-Sonine prediction |",
+             "|---|---|---|---|---|---|"]
     fig1, fig2 = all_rows.get(1, []), all_rows.get(2, [])
     cases = [("case_one_m0.5_s2_a0.9", fig1, dict(method="dsmc", mass_ratio=0.5, alpha=0.9)),
              ("case_one_m0.5_s2_a0.4", fig1, dict(method="dsmc", mass_ratio=0.5, alpha=0.4)),
@@ -110,19 +112,20 @@ def _paper_section(all_rows: Dict[int, List[dict]], store) -> List[str]:
     for key, rows, criteria in cases:
         quoted = paper.KURTOSIS_DSMC[key]
         row = _find(rows, **criteria)
-        sonine = row.get("sonine_kurtosis") if row else None
+        predictions = [row.get(f"{name}_kurtosis") if row else None for name in ("sonine", "sonine2")]
         lines.append(f"| {_cell(quoted.description)} | {quoted.where} | {quoted.value[0]:g}, {quoted.value[1]:g} | "
-                     f"{_pair(row, 'kurtosis')} | {'—' if not sonine else ', '.join(f'{k:.3f}' for k in sonine)} |")
+                     f"{_pair(row, 'kurtosis')} | "
+                     + " | ".join("—" if not k else ", ".join(f"{v:.3f}" for v in k) for k in predictions) + " |")
     md_row = _find(fig2, method="md", mass_ratio=10.0, alpha=0.7)
     lines.append(f"| {_cell(paper.KURTOSIS_MD.description)} | {paper.KURTOSIS_MD.where} | "
-                 f"{paper.KURTOSIS_MD.value[0]:g}, {paper.KURTOSIS_MD.value[1]:g} | {_pair(md_row, 'kurtosis')} | |")
+                 f"{paper.KURTOSIS_MD.value[0]:g}, {paper.KURTOSIS_MD.value[1]:g} | {_pair(md_row, 'kurtosis')} | | |")
     at_04 = [d for d in deviations(fig1, "dsmc", "scaled_T") if abs(float(d["row"]["alpha"]) - 0.4) < 1e-12]
     ours = ", ".join(f"{_percent(d['deviation'])} (m1/m2={float(d['row']['mass_ratio']):g})" for d in at_04) or "not run"
-    lines.append(f"| {_cell(paper.FIG1_DEVIATION.description)} | {paper.FIG1_DEVIATION.where} | < 4–5 % | {ours} | |")
+    lines.append(f"| {_cell(paper.FIG1_DEVIATION.description)} | {paper.FIG1_DEVIATION.where} | < 4–5 % | {ours} | | |")
     from .reproduce import case_three
 
     chi = case_three(5.0, 0.7, 0.2).chi[0, 0]
-    lines.append(f"| {_cell(paper.CHI_ENSKOG_PHI_0_2.description)} | {paper.CHI_ENSKOG_PHI_0_2.where} | ≃ 1.43 | {chi:.4f} | |")
+    lines.append(f"| {_cell(paper.CHI_ENSKOG_PHI_0_2.description)} | {paper.CHI_ENSKOG_PHI_0_2.where} | ≃ 1.43 | {chi:.4f} | | |")
     fig10 = all_rows.get(10)
     shifts = "not run"
     if fig10:
@@ -130,14 +133,14 @@ def _paper_section(all_rows: Dict[int, List[dict]], store) -> List[str]:
         approaching = measured.get("approaching") or measured.get("chi_approaching") or measured.get("from_gij_approaching")
         if approaching is not None:
             shifts = f"{_percent(approaching[0][0] / chi - 1)}, {_percent(approaching[1][1] / chi - 1)}"
-    lines.append(f"| {_cell(paper.CHI_SHIFTS.description)} | {paper.CHI_SHIFTS.where} | +20 %, −15 % | {shifts} | |")
+    lines.append(f"| {_cell(paper.CHI_SHIFTS.description)} | {paper.CHI_SHIFTS.where} | +20 %, −15 % | {shifts} | | |")
     fig5 = _relative_to_theory(all_rows.get(5, []), "scaled_T")
     worst5 = f"{_percent(fig5[0][0])} at {_where(fig5[0][1])}" if fig5 else "not run"
-    lines.append(f"| {_cell(paper.CASE_TWO_DENSITY.description)} | {paper.CASE_TWO_DENSITY.where} | up to 20 % | {worst5} | |")
+    lines.append(f"| {_cell(paper.CASE_TWO_DENSITY.description)} | {paper.CASE_TWO_DENSITY.where} | up to 20 % | {worst5} | | |")
     fig89 = _relative_to_theory(all_rows.get(8, []), "scaled_T") + _relative_to_theory(all_rows.get(9, []), "T_ratio")
     fig89.sort(key=lambda d: -abs(d[0]))
     worst89 = f"{_percent(fig89[0][0])} at {_where(fig89[0][1])}" if fig89 else "not run"
-    lines.append(f"| {_cell(paper.CASE_THREE_DISCREPANCY.description)} | {paper.CASE_THREE_DISCREPANCY.where} | ≤ 7 % | {worst89} | |")
+    lines.append(f"| {_cell(paper.CASE_THREE_DISCREPANCY.description)} | {paper.CASE_THREE_DISCREPANCY.where} | ≤ 7 % | {worst89} | | |")
     return lines + [""]
 
 

@@ -367,10 +367,11 @@ def simulation_rows(figure: Figure, preset: Preset, store) -> List[dict]:
             system = point.spec.to_system()
             state = theory.steady_state(system)
             row["theory_scaled_T"], row["theory_T_ratio"] = state.scaled_temperature, state.T_ratio
-            if "sonine" in theory.APPROXIMATIONS:
-                sonine = theory.steady_state(system, approximation="sonine")
-                row["sonine_scaled_T"], row["sonine_T_ratio"] = sonine.scaled_temperature, sonine.T_ratio
-                row["sonine_kurtosis"] = [float(k) for k in sonine.kurtosis]
+            for approximation in ("sonine", "sonine2"):
+                predicted = theory.steady_state(system, approximation=approximation)
+                row[f"{approximation}_scaled_T"] = predicted.scaled_temperature
+                row[f"{approximation}_T_ratio"] = predicted.T_ratio
+                row[f"{approximation}_kurtosis"] = [float(k) for k in predicted.kurtosis]
             rows.append(row)
     return rows
 
@@ -462,9 +463,11 @@ def distribution_specs(preset: Preset) -> List[tuple]:
 
 
 def plot_distributions(runs: Sequence[tuple], directory: Path) -> List[Path]:
-    """DSMC speed distributions φ_i(c), c = v/v_th,i, against the Maxwellian and the first-Sonine
-    distribution ``π^{−d/2} e^{−c²} [1 + a2_i S2(c²)]`` with the a2_i the Sonine theory predicts
-    (top: log scale, for the tails; bottom: the ratio to the Maxwellian). Writes distributions.png/.pdf."""
+    """DSMC speed distributions φ_i(c), c = v/v_th,i, against the Maxwellian, the first-Sonine
+    distribution ``π^{−d/2} e^{−c²} [1 + a2_i S2(c²)]`` (dashed) and the second-Sonine one
+    ``π^{−d/2} e^{−c²} [1 + a2_i S2(c²) + a3_i S3(c²)]`` (dotted), with the coefficients each theory
+    predicts (top: log scale, for the tails; bottom: the ratio to the Maxwellian). Writes
+    distributions.png/.pdf."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -477,6 +480,7 @@ def plot_distributions(runs: Sequence[tuple], directory: Path) -> List[Path]:
         result = run.simulation()
         system = result.system
         predicted = theory.steady_state(system, approximation="sonine").kurtosis
+        second = theory.steady_state(system, approximation="sonine2")
         measured = result.averages()["kurtosis"]
         c = np.linspace(0.0, 4.0, 400)
         maxwellian = math.pi ** (-system.dim / 2) * np.exp(-c * c)
@@ -492,6 +496,12 @@ def plot_distributions(runs: Sequence[tuple], directory: Path) -> List[Path]:
                                      label=f"Sonine a2={predicted[species]:.3f}")
             axes[1, column].plot(x, density / reference, ".", color=color, ms=3)
             axes[1, column].plot(c, corrected, "--", color=color, lw=1)
+            corrected2 = sonine.sonine_distribution_factor(system.dim, c * c, second.kurtosis[species],
+                                                           second.a3[species])
+            axes[0, column].semilogy(c, maxwellian * corrected2, ":", color=color, lw=1.2,
+                                     label=f"2nd Sonine a2={second.kurtosis[species]:.3f}, "
+                                           f"a3={second.a3[species]:.3f}")
+            axes[1, column].plot(c, corrected2, ":", color=color, lw=1.2)
         axes[0, column].semilogy(c, maxwellian, "-", color="grey", lw=1, label="Maxwellian")
         axes[0, column].set_ylim(1e-7, 1.0)
         axes[0, column].set_title(title, fontsize=9)
@@ -501,7 +511,7 @@ def plot_distributions(runs: Sequence[tuple], directory: Path) -> List[Path]:
         axes[1, column].set_ylim(0.6, 1.6)
         axes[1, column].set_xlabel(r"$c = v/v_{\mathrm{th},i}$")
         axes[1, column].set_ylabel(r"$\varphi_i/\varphi_{M}$")
-    fig.suptitle("DSMC velocity distributions against the Maxwellian and first-Sonine forms", fontsize=9)
+    fig.suptitle("DSMC velocity distributions against the Maxwellian, first- and second-Sonine forms", fontsize=9)
     fig.tight_layout()
     return _save(fig, directory, "distributions")
 
