@@ -83,8 +83,7 @@ def test_rerun_resumes_without_recomputing(figure_four):
 
 
 def test_report_sets_both_sonine_orders_beside_the_maxwellian_theory(figure_four):
-    """Every Maxwellian deviation row of the report has its first- and second-Sonine companion,
-    and the second-Sonine T* deviation is the one of theory.steady_state(…, 'sonine2')."""
+    """Every Maxwellian deviation row of the report has its first- and second-Sonine companion."""
     out, _ = figure_four
     report = (out / "report.md").read_text()
     maxwellian_rows = report.count("| Maxwellian theory vs ")
