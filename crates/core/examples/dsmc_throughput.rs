@@ -32,15 +32,17 @@ fn main() {
     let config = DsmcConfig {
         particles,
         seed: 1,
-        initial_temperatures: vec![10.0, 10.0],
+        // The theory's steady state (deltamix.dsmc.default_initial_temperatures), so that the
+        // timed part is stationary, as in bench/bench_dsmc.py.
+        initial_temperatures: if dim == 2 { vec![5.98796635, 6.29289879] } else { vec![5.7243139, 5.98250232] },
         sample_interval: 1e30,
         histogram_bins: 1,
         histogram_max_speed: 6.0,
         histogram_from_collisions: u64::MAX,
     };
     let mut dsmc = Dsmc::new(&mixture, &config).unwrap();
-    // Relax first, then time.
-    let warm = (particles as f64 * 2.0) as u64;
+    // Relax first (2 collisions per particle, as in bench/bench_dsmc.py), then time.
+    let warm = particles as u64;
     dsmc.advance(warm, f64::INFINITY);
     let target = warm + (particles as f64 * per_particle / 2.0) as u64;
     let (c0, k0) = (dsmc.total_collisions(), dsmc.candidates());

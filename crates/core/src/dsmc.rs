@@ -228,11 +228,12 @@ struct Kind {
     count_i: u32,
     start_j: usize,
     count_j: u32,
-    /// Caps `C_i`, `C_j` and their squares.
+    /// Caps `C_i`, `C_j`, their squares, and the bulk bound `C_i + C_j`.
     cap_i: f64,
     cap_j: f64,
     cap2_i: f64,
     cap2_j: f64,
+    cap_sum: f64,
     /// Alias table column: keep this kind with probability `keep`, else take kind `alias`.
     keep: f64,
     alias: usize,
@@ -262,6 +263,7 @@ impl Kind {
             cap_j: 0.0,
             cap2_i: 0.0,
             cap2_j: 0.0,
+            cap_sum: 0.0,
             keep: 1.0,
             alias: 0,
         }
@@ -284,32 +286,30 @@ struct Batch {
     a: [u32; BATCH],
     b: [u32; BATCH],
     fraction: [f64; BATCH],
+    /// `fraction × (C_i + C_j)`: the acceptance threshold of the bulk bound.
+    threshold: [f64; BATCH],
     /// Event times, by repeated addition of `1/R̂`.
     time: [f64; BATCH],
     /// Candidates that may collide, and those among them to re-evaluate from the current
     /// state when their turn comes.
     pending: u64,
     careful: u64,
-    /// How many particle slots of the batch fall in each hash bucket: a collision whose
-    /// particles sit alone in their buckets cannot concern a later candidate, and needs no
-    /// scan of the batch. The first `counted` candidates' slots are counted.
-    bucket_count: Vec<u8>,
-    counted: usize,
-    /// The buckets of the candidates' particles (0 for excess candidates: counted nowhere).
-    hash_a: [u16; BATCH],
-    hash_b: [u16; BATCH],
+    /// Per bucket of particles (index mod [`STAMP_BUCKETS`]), the tag `generation·64 + q` of
+    /// the last candidate q of a batch that drew a particle of that bucket: a collision
+    /// whose particles' buckets carry no tag of this batch beyond its own position cannot
+    /// concern a later candidate, and needs no scan of the batch. Older tags only cause
+    /// needless scans, so the table is never cleared.
+    stamps: Vec<u16>,
+    /// `generation·64` of this batch (wrapping: 2¹⁰ generations).
+    tag_base: u16,
     /// Debug builds: the particles collided since the fill.
     #[cfg(debug_assertions)]
     collided: Vec<u32>,
 }
 
-/// Hash buckets of [`Batch`] (2¹⁴: with 128 slots a batch, 1% of the collisions scan it).
-const BUCKET_BITS: u32 = 14;
-
-#[inline(always)]
-fn bucket(particle: u32) -> usize {
-    (particle.wrapping_mul(0x9E37_79B1) >> (32 - BUCKET_BITS)) as usize
-}
+/// Buckets of [`Batch::stamps`] (2¹³, 16 KiB a batch: with 128 slots a batch, about 3% of the
+/// collisions scan it).
+const STAMP_BUCKETS: usize = 1 << 13;
 
 impl Batch {
     fn new() -> Self {
@@ -321,21 +321,26 @@ impl Batch {
             a: [0; BATCH],
             b: [0; BATCH],
             fraction: [0.0; BATCH],
+            threshold: [0.0; BATCH],
             time: [0.0; BATCH],
             pending: 0,
             careful: 0,
-            bucket_count: vec![0; 1 << BUCKET_BITS],
-            counted: 0,
-            hash_a: [0; BATCH],
-            hash_b: [0; BATCH],
+            // (A value that is, or later looks like, a tag of some batch only causes a scan.)
+            stamps: vec![u16::MAX; STAMP_BUCKETS],
+            tag_base: 0,
             #[cfg(debug_assertions)]
             collided: Vec::new(),
         }
     }
 
+    /// Whether a candidate after position `k` of this batch may involve `particle`.
     #[inline(always)]
-    fn slots(&self, particle: u32) -> u8 {
-        self.bucket_count[bucket(particle)]
+    fn may_be_later(&self, particle: u32, k: usize) -> bool {
+        // SAFETY: the bucket is below STAMP_BUCKETS, the table's length.
+        let stamp = unsafe { *self.stamps.get_unchecked(particle as usize % STAMP_BUCKETS) };
+        // Position of the stamp in this batch (≥ 64 if of another generation), beyond k.
+        let position = stamp.wrapping_sub(self.tag_base);
+        position < BATCH as u16 && position > k as u16
     }
 
     /// Voids the candidates not yet performed, and those drawn ahead.
@@ -362,10 +367,10 @@ impl Batch {
     ) {
         const TWO_POW_M32: f64 = 1.0 / 4_294_967_296.0;
         let column_count = columns.len() as u64;
-        for k in 0..self.counted {
-            self.bucket_count[self.hash_a[k] as usize] = 0;
-            self.bucket_count[self.hash_b[k] as usize] = 0;
-        }
+        // A new generation of tags (2¹⁰ of them, then they repeat: harmless, see `stamps`).
+        self.tag_base = self.tag_base.wrapping_add(BATCH as u16);
+        let tag_base = self.tag_base;
+        let stamps = &mut self.stamps[..STAMP_BUCKETS];
         let mut t = now;
         for k in 0..BATCH {
             t += inverse_rate;
@@ -373,7 +378,8 @@ impl Batch {
             // The kind (alias table, 32 bits) and the acceptance fraction (32 bits).
             let word = rng.next_u64();
             // (Integer to f64 through i64: one instruction on x86-64, unlike u64.)
-            self.fraction[k] = ((word & 0xffff_ffff) as i64) as f64 * TWO_POW_M32;
+            let fraction = ((word & 0xffff_ffff) as i64) as f64 * TWO_POW_M32;
+            self.fraction[k] = fraction;
             let column_product = (word >> 32) * column_count;
             let column = &columns[(column_product >> 32) as usize];
             let index = if (column_product & 0xffff_ffff) < column.threshold { column.kept } else { column.alias };
@@ -382,33 +388,31 @@ impl Batch {
             if kind.excess {
                 self.a[k] = UNDRAWN;
                 self.b[k] = UNDRAWN;
-                self.hash_a[k] = 0;
-                self.hash_b[k] = 0;
             } else {
+                self.threshold[k] = fraction * kind.cap_sum;
                 let word = rng.next_u64();
                 let a = kind.start_i + draw_index(rng, (word >> 32) as u32, kind.count_i);
                 let b = kind.start_j + draw_index(rng, word as u32, kind.count_j);
-                prefetch(velocities.as_ptr().wrapping_add(a));
-                prefetch(velocities.as_ptr().wrapping_add(b));
+                prefetch_particle(velocities, a);
+                prefetch_particle(velocities, b);
                 self.a[k] = a as u32;
                 self.b[k] = b as u32;
-                let (ha, hb) = (bucket(a as u32), bucket(b as u32));
-                self.hash_a[k] = ha as u16;
-                self.hash_b[k] = hb as u16;
-                self.bucket_count[ha] += 1;
-                self.bucket_count[hb] += 1;
+                let tag = tag_base.wrapping_add(k as u16);
+                stamps[a % STAMP_BUCKETS] = tag;
+                stamps[b % STAMP_BUCKETS] = tag;
             }
         }
-        self.counted = BATCH;
         self.drawn = true;
         self.len = 0;
         self.next = 0;
     }
 
-    /// Tests the drawn candidates against the current velocities and makes them the ones to
-    /// perform.
+    /// Tests the drawn candidates against the current velocities with the bulk bound
+    /// `C_i + C_j` and makes them the ones to perform. A candidate this rejects is rejected
+    /// by its exact bound `M_ab ≥ C_i + C_j` too; one it accepts is checked for tail particles
+    /// (whose `M_ab` is larger) at its turn.
     #[inline(always)]
-    fn test<const D: usize>(&mut self, kinds: &[Kind], velocities: &[[f64; D]]) {
+    fn test<const D: usize>(&mut self, velocities: &[[f64; D]]) {
         debug_assert!(self.drawn);
         let (mut pending, mut careful) = (0u64, 0u64);
         #[cfg(debug_assertions)]
@@ -419,17 +423,14 @@ impl Batch {
                 careful |= 1 << k;
                 continue;
             }
-            let kind = &kinds[self.kind[k] as usize];
             let (a, b) = (self.a[k] as usize, self.b[k] as usize);
             debug_assert!(a < velocities.len() && b < velocities.len());
             // SAFETY: a and b were drawn in `start..start + count` of their species, inside the
             // particle array.
             let (v1, v2) = unsafe { (velocities.get_unchecked(a), velocities.get_unchecked(b)) };
-            let threshold = self.fraction[k] * (kind.cap_i + kind.cap_j);
+            let threshold = self.threshold[k];
             let accept = threshold * threshold < squared(&difference(v1, v2));
-            let tail = squared(v1) > kind.cap2_i || squared(v2) > kind.cap2_j;
             pending |= (accept as u64) << k;
-            careful |= ((accept & tail) as u64) << k;
         }
         self.len = BATCH;
         self.next = 0;
@@ -442,19 +443,9 @@ impl Batch {
     /// either must be re-evaluated.
     #[inline(always)]
     fn touched(&mut self, k: usize, a: u32, b: u32) {
-        // A bulk candidate k itself fills one slot of a's bucket and one of b's (two if they
-        // share it); an excess candidate, drawn only at its turn, fills none.
-        let own = if self.a[k] == UNDRAWN {
-            0
-        } else if bucket(a) == bucket(b) {
-            2
-        } else {
-            1
-        };
-        if self.slots(a) <= own && self.slots(b) <= own {
-            return;
+        if self.may_be_later(a, k) || self.may_be_later(b, k) {
+            self.touched_scan(k, a, b);
         }
-        self.touched_scan(k, a, b);
     }
 
     #[inline(never)]
@@ -594,6 +585,17 @@ fn prefetch<T>(item: *const T) {
     let _ = item;
 }
 
+/// Asks for the cache lines of particle `a`'s velocity (both, when it straddles two: in d = 3,
+/// one velocity in four does).
+#[inline(always)]
+fn prefetch_particle<const D: usize>(velocities: &[[f64; D]], a: usize) {
+    let first = velocities.as_ptr().wrapping_add(a);
+    prefetch(first);
+    if D == 3 {
+        prefetch((first as *const u8).wrapping_add(std::mem::size_of::<[f64; D]>() - 1));
+    }
+}
+
 /// Sets the candidate kinds from the majorant: their hot data, weights (bulk `w_ij`, then
 /// excess `c_i Ê_i`) and alias table; `R̂ = Σ weights` and `1/R̂`.
 fn set_kinds(
@@ -611,6 +613,7 @@ fn set_kinds(
         let (mi, mj) = (&majorants[kind.i], &majorants[kind.j]);
         (kind.start_i, kind.count_i, kind.cap_i, kind.cap2_i) = (mi.start, mi.count as u32, mi.cap, mi.cap2);
         (kind.start_j, kind.count_j, kind.cap_j, kind.cap2_j) = (mj.start, mj.count as u32, mj.cap, mj.cap2);
+        kind.cap_sum = mi.cap + mj.cap;
         weights[k] = if kind.excess {
             mi.coefficient * mi.excess_bound
         } else if kind.i == kind.j {
@@ -1126,7 +1129,7 @@ impl<const D: usize> DsmcEngine<D> {
                     ahead.draw(kinds, columns, velocities, now, inverse_r, rng);
                 }
                 std::mem::swap(batch, ahead);
-                batch.test(kinds, velocities);
+                batch.test(velocities);
                 ahead.draw(kinds, columns, velocities, batch.time[BATCH - 1], inverse_r, rng);
                 stop = stop_of(batch);
             }
@@ -1163,46 +1166,48 @@ impl<const D: usize> DsmcEngine<D> {
             batch.pending &= !bit;
 
             let kind = &kinds[batch.kind[k] as usize];
-            let (i, excess) = (kind.i, kind.excess);
-            let (a, b, j) = if batch.careful & bit == 0 {
-                // Accepted by the batch's own test, with bound C_i + C_j (no tail particle).
-                (batch.a[k] as usize, batch.b[k] as usize, kind.j)
+            let i = kind.i;
+            let careful = batch.careful & bit != 0;
+            let (a, b, j, thinning) = if careful && kind.excess {
+                match excess_candidate(i, majorants, partner_cumulative, velocities, rng, &mut tried) {
+                    Some(candidate) => candidate,
+                    None => continue, // E_i = 0: the candidate is thinned away
+                }
             } else {
-                let (a, b, j, thinning) = if excess {
-                    match excess_candidate(i, majorants, partner_cumulative, velocities, rng, &mut tried) {
-                        Some(candidate) => candidate,
-                        None => continue, // E_i = 0: the candidate is thinned away
-                    }
-                } else {
-                    (batch.a[k] as usize, batch.b[k] as usize, kind.j, 1.0)
-                };
-                let (v1, v2) = (&velocities[a], &velocities[b]);
+                (batch.a[k] as usize, batch.b[k] as usize, kind.j, 1.0)
+            };
+            debug_assert!(a < velocities.len() && b < velocities.len());
+            // SAFETY: a and b are particles of species i and j, inside the particle array.
+            let (mut v1, mut v2) = unsafe { (*velocities.get_unchecked(a), *velocities.get_unchecked(b)) };
+            let (old_a2, old_b2) = (squared(&v1), squared(&v2));
+            let (cap2_i, cap2_j) = (majorants[i].cap2, majorants[j].cap2);
+            // The batch's test accepted the candidate with the bound C_i + C_j from the
+            // current velocities; that is its exact bound unless a particle is in a tail.
+            if careful || old_a2 > cap2_i || old_b2 > cap2_j {
                 let (mi, mj) = (&majorants[i], &majorants[j]);
-                let bound = mi.cap + mj.cap + mi.excess_of(squared(v1)) + mj.excess_of(squared(v2));
+                let bound = mi.cap + mj.cap + mi.excess_of(old_a2) + mj.excess_of(old_b2);
                 let threshold = batch.fraction[k] * bound;
                 // Thinning: accept with (E_i/Ê_i for excess candidates) × |g|/M_ab, in
                 // squares (a = b gives g = 0: rejected).
-                if threshold * threshold >= squared(&difference(v1, v2)) * thinning * thinning {
+                if threshold * threshold >= squared(&difference(&v1, &v2)) * thinning * thinning {
                     continue;
                 }
-                (a, b, j)
-            };
+            }
 
             // A collision, with ŝ of density (ŝ·ĝ)Θ(ŝ·ĝ)/B_1.
-            let mut v1 = velocities[a];
-            let mut v2 = velocities[b];
-            let (old_a2, old_b2) = (squared(&v1), squared(&v2));
             let g = difference(&v1, &v2);
             let s_hat = collision_normal::<D, _>(&g, squared(&g).sqrt(), rng);
             rules[i * s + j].collide(&mut v1, &mut v2, &s_hat);
-            velocities[a] = v1;
-            velocities[b] = v2;
+            // SAFETY: as above.
+            unsafe {
+                *velocities.get_unchecked_mut(a) = v1;
+                *velocities.get_unchecked_mut(b) = v2;
+            }
             batch.touched(k, a as u32, b as u32);
             #[cfg(debug_assertions)]
             batch.collided.extend([a as u32, b as u32]);
             let (new_a2, new_b2) = (squared(&v1), squared(&v2));
             let mut raised = false;
-            let (cap2_i, cap2_j) = (majorants[i].cap2, majorants[j].cap2);
             if old_a2 > cap2_i || new_a2 > cap2_i {
                 raised |= update_tail(&mut majorants[i], tail_position, a, old_a2, new_a2);
             }
