@@ -354,8 +354,9 @@ impl Batch {
 
     /// Draws the next `BATCH` candidates after time `now` — kinds, particles, acceptance
     /// fractions, times — and asks for their particles' cache lines. [`Batch::test`] decides
-    /// them later, from the velocities current then.
-    #[inline(always)]
+    /// them later, from the velocities current then. (Not inlined: its loop then has the
+    /// registers to itself, the generator's state included.)
+    #[inline(never)]
     fn draw<const D: usize>(
         &mut self,
         kinds: &[Kind],
@@ -381,10 +382,13 @@ impl Batch {
             let fraction = ((word & 0xffff_ffff) as i64) as f64 * TWO_POW_M32;
             self.fraction[k] = fraction;
             let column_product = (word >> 32) * column_count;
-            let column = &columns[(column_product >> 32) as usize];
+            // SAFETY: (word >> 32)·count < 2³²·count, so the column is below count; `kept` and
+            // `alias` are kinds (set_kinds).
+            let column = unsafe { columns.get_unchecked((column_product >> 32) as usize) };
             let index = if (column_product & 0xffff_ffff) < column.threshold { column.kept } else { column.alias };
             self.kind[k] = index as u16;
-            let kind = &kinds[index as usize];
+            debug_assert!((index as usize) < kinds.len());
+            let kind = unsafe { kinds.get_unchecked(index as usize) };
             if kind.excess {
                 self.a[k] = UNDRAWN;
                 self.b[k] = UNDRAWN;
@@ -411,7 +415,7 @@ impl Batch {
     /// `C_i + C_j` and makes them the ones to perform. A candidate this rejects is rejected
     /// by its exact bound `M_ab ≥ C_i + C_j` too; one it accepts is checked for tail particles
     /// (whose `M_ab` is larger) at its turn.
-    #[inline(always)]
+    #[inline(never)]
     fn test<const D: usize>(&mut self, velocities: &[[f64; D]]) {
         debug_assert!(self.drawn);
         let (mut pending, mut careful) = (0u64, 0u64);
