@@ -1169,9 +1169,12 @@ impl<const D: usize> DsmcEngine<D> {
             let bit = 1u64 << k;
             batch.pending &= !bit;
 
-            let kind = &kinds[batch.kind[k] as usize];
+            debug_assert!((batch.kind[k] as usize) < kinds.len());
+            // SAFETY: the batch's kinds are indices of `kinds` (Batch::draw).
+            let kind = unsafe { kinds.get_unchecked(batch.kind[k] as usize) };
             let i = kind.i;
             let careful = batch.careful & bit != 0;
+            // The particles, the partner species and, for the thinning, E_i/Ê_i (1 for bulk).
             let (a, b, j, thinning) = if careful && kind.excess {
                 match excess_candidate(i, majorants, partner_cumulative, velocities, rng, &mut tried) {
                     Some(candidate) => candidate,
@@ -1180,15 +1183,16 @@ impl<const D: usize> DsmcEngine<D> {
             } else {
                 (batch.a[k] as usize, batch.b[k] as usize, kind.j, 1.0)
             };
-            debug_assert!(a < velocities.len() && b < velocities.len());
-            // SAFETY: a and b are particles of species i and j, inside the particle array.
+            debug_assert!(a < velocities.len() && b < velocities.len() && i < s && j < s);
+            // SAFETY: a and b are particles of species i and j, inside the particle array; i and
+            // j are species.
             let (mut v1, mut v2) = unsafe { (*velocities.get_unchecked(a), *velocities.get_unchecked(b)) };
+            let (mi, mj) = unsafe { (majorants.get_unchecked(i), majorants.get_unchecked(j)) };
             let (old_a2, old_b2) = (squared(&v1), squared(&v2));
-            let (cap2_i, cap2_j) = (majorants[i].cap2, majorants[j].cap2);
+            let (cap2_i, cap2_j) = (mi.cap2, mj.cap2);
             // The batch's test accepted the candidate with the bound C_i + C_j from the
             // current velocities; that is its exact bound unless a particle is in a tail.
             if careful || old_a2 > cap2_i || old_b2 > cap2_j {
-                let (mi, mj) = (&majorants[i], &majorants[j]);
                 let bound = mi.cap + mj.cap + mi.excess_of(old_a2) + mj.excess_of(old_b2);
                 let threshold = batch.fraction[k] * bound;
                 // Thinning: accept with (E_i/Ê_i for excess candidates) × |g|/M_ab, in
@@ -1201,7 +1205,8 @@ impl<const D: usize> DsmcEngine<D> {
             // A collision, with ŝ of density (ŝ·ĝ)Θ(ŝ·ĝ)/B_1.
             let g = difference(&v1, &v2);
             let s_hat = collision_normal::<D, _>(&g, squared(&g).sqrt(), rng);
-            rules[i * s + j].collide(&mut v1, &mut v2, &s_hat);
+            // SAFETY: i·s + j < s² = rules.len().
+            unsafe { rules.get_unchecked(i * s + j) }.collide(&mut v1, &mut v2, &s_hat);
             // SAFETY: as above.
             unsafe {
                 *velocities.get_unchecked_mut(a) = v1;
@@ -1211,14 +1216,15 @@ impl<const D: usize> DsmcEngine<D> {
             #[cfg(debug_assertions)]
             batch.collided.extend([a as u32, b as u32]);
             let (new_a2, new_b2) = (squared(&v1), squared(&v2));
-            let mut raised = false;
-            if old_a2 > cap2_i || new_a2 > cap2_i {
-                raised |= update_tail(&mut majorants[i], tail_position, a, old_a2, new_a2);
-            }
-            if old_b2 > cap2_j || new_b2 > cap2_j {
-                raised |= update_tail(&mut majorants[j], tail_position, b, old_b2, new_b2);
-            }
-            collisions[i.min(j) * s + i.max(j)] += 1;
+            // One branch for the tail bookkeeping of both particles (one in five collisions).
+            let raised = if (old_a2 > cap2_i) | (new_a2 > cap2_i) | (old_b2 > cap2_j) | (new_b2 > cap2_j) {
+                let raised_i = update_tail(&mut majorants[i], tail_position, a, old_a2, new_a2);
+                update_tail(&mut majorants[j], tail_position, b, old_b2, new_b2) | raised_i
+            } else {
+                false
+            };
+            // SAFETY: i·s + j and j·s + i are below s².
+            unsafe { *collisions.get_unchecked_mut(i.min(j) * s + i.max(j)) += 1 };
             done += 1;
             if raised {
                 // New weights: the candidates drawn with the old ones are void.
