@@ -34,7 +34,7 @@
 //! # The exact majorant scheme
 //!
 //! Each species has a *cap* speed `C_i` (reset at every refresh to the speed below which all
-//! but about 5% of its particles lie); `e_a = (|v_a| − C_i)₊` is particle `a`'s excess over
+//! but about 2% of its particles lie); `e_a = (|v_a| − C_i)₊` is particle `a`'s excess over
 //! it, and the few particles with `e_a > 0` form the species' *tail* list. Since
 //! `|g_ab| ≤ |v_a| + |v_b|`,
 //!
@@ -61,18 +61,21 @@
 //! extra acceptance factor `E_i/Ê_i`. So the candidate rate `R̂ = Σ w_ij + Σ c_i Ê_i` is
 //! constant between refreshes, time advances by `1/R̂` per candidate (deterministic
 //! increments), and drawing a candidate never waits for the previous collision's result.
-//! The acceptance is about 0.35 for Maxwellians in d = 2 (0.4 in d = 3), against ≈ 0.2 for a
-//! single bound `g_max = 2 max|v|`.
+//! The acceptance is about 0.32 for Maxwellians in d = 2 (0.36 in d = 3), against ≈ 0.2 for
+//! a single bound `g_max = 2 max|v|`.
 //!
 //! Refreshes (caps, tail lists, sums and `R̂` recomputed from the particles) happen every 8
 //! collisions per particle, at points fixed by the run itself.
 //!
-//! Candidates are drawn and tested 64 at a time against the velocities before any of them is
-//! performed, then performed in order; one whose particles collided earlier in its batch, or
-//! that involves a tail particle, is tested again from the current state at its turn. Since a
-//! candidate's acceptance depends only on its own two velocities and on quantities frozen for
-//! the batch, this is exactly the sequential process, without waiting for mispredicted
-//! branches or memory between candidates (debug builds assert it).
+//! Candidates are drawn and tested 64 at a time, with the bulk bound `C_i + C_j`, against the
+//! velocities before any of them is performed, then performed in order; one whose particles
+//! collided earlier in its batch (found through a table of the batch's particles, see
+//! `Batch::stamps`), that involves a tail particle, or that is an excess candidate, is tested
+//! with its exact bound from the current state at its turn (a candidate the bulk bound
+//! rejects, `M_ab` rejects too). Since a candidate's acceptance depends only on its own two
+//! velocities and on quantities frozen for the batch, this is exactly the sequential process,
+//! without waiting for mispredicted branches or memory between candidates (debug builds assert
+//! it).
 //!
 //! # Reproducibility and memory
 //!
@@ -202,8 +205,11 @@ pub struct SpeedHistograms {
 
 /// Refreshes of the majorant happen every this many collisions per particle (an O(N) pass).
 const REFRESH_COLLISIONS_PER_PARTICLE: u64 = 8;
-/// Fraction of a species' particles (at most) above its cap at a refresh.
-const TAIL_FRACTION: f64 = 0.05;
+/// Fraction of a species' particles (at most) above its cap at a refresh. A larger tail raises
+/// the acceptance (5%: 0.35 in d = 2, 0.40 in d = 3; 2%: 0.32, 0.36) but costs more in tail
+/// bookkeeping, excess candidates and re-tests, whose branches are unpredictable: measured
+/// (bench/bench_dsmc.py), 2% is 10–15% faster than 5%, and 1% no faster than 2%.
+const TAIL_FRACTION: f64 = 0.02;
 /// Marks a particle that is not in its species' tail list.
 const NOT_IN_TAIL: u32 = u32::MAX;
 /// Headroom of the frozen bounds `Ê_i` over the excess sums and of `ê_max` over the
