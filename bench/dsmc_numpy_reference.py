@@ -1,7 +1,7 @@
 """A straightforward vectorised numpy implementation of deltamix's DSMC algorithm, for the
 benchmark only (bench/bench_dsmc.py); not part of the package.
 
-Same method as crates/core/src/dsmc.rs: per-species caps C_i (the 95% speed quantile), the
+Same method as crates/core/src/dsmc.rs: per-species caps C_i (the 98% speed quantile), the
 excess e_a = (|v_a| − C_i)₊ of the tail particles, candidates of two kinds — bulk pairs (i, j)
 with weights κ_ij N_i N_j (C_i + C_j) (κ_ii N_i² C_i) and excess candidates with weights
 c_i E_i — accepted with probability |g|/(C_i + C_j + e_a + e_b), ŝ from the cosine law, the
@@ -55,7 +55,7 @@ class NumpyDsmc:
     def refresh(self):
         s = self.system.species
         speed = np.linalg.norm(self.v, axis=1)
-        self.caps = np.array([np.quantile(speed[self.species == i], 0.95) for i in range(s)])
+        self.caps = np.array([np.quantile(speed[self.species == i], 0.98) for i in range(s)])
         pairs = [(i, j) for i in range(s) for j in range(i, s)]
         weights = []
         for i, j in pairs:
