@@ -63,7 +63,7 @@ def rust_rate(system: System, particles: int, collisions_per_particle: float, se
         measured = (done / cpu, done / wall, done / (engine.candidates - drawn))
         if best is None or measured[0] > best[0]:
             best = measured
-    return (*best, engine.bytes_per_particle())
+    return (*best, engine.bytes_per_particle)
 
 
 def numpy_rate(system: System, particles: int, collisions: int, seed: int = 1):
