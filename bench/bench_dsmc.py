@@ -82,6 +82,8 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     sizes = [10_000, 100_000] if args.quick else [10_000, 100_000, 1_000_000, 10_000_000]
     per_particle = 4.0 if args.quick else 10.0
+    # Each Rust timing runs at least this many collisions (≈ 0.1 s quick, 0.25 s full).
+    least = 2_000_000 if args.quick else 5_000_000
 
     print(f"deltamix {__version__} DSMC benchmark — {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start; one core, CPU time")
@@ -95,8 +97,8 @@ def main(argv=None) -> int:
         system = case_one(dim)
         for particles in sizes:
             repeats = 3 if particles < 10**7 else 1
-            rate, wall_rate, acceptance, size = rust_rate(system, particles, per_particle if particles < 10**7 else 2.0,
-                                                          repeats=repeats)
+            rust_per_particle = max(per_particle if particles < 10**7 else 2.0, 2 * least / particles)
+            rate, wall_rate, acceptance, size = rust_rate(system, particles, rust_per_particle, repeats=repeats)
             # numpy: enough collisions for a stable rate, at most ~20 s.
             numpy_collisions = int(min(per_particle * particles / 2, 2_000_000 if not args.quick else 200_000))
             reference, _ = numpy_rate(system, particles, numpy_collisions)

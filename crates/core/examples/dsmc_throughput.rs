@@ -6,10 +6,19 @@ use deltamix_core::dsmc::{Dsmc, DsmcConfig};
 use deltamix_core::mixture::Mixture;
 use std::time::Instant;
 
-/// CPU time of this thread in seconds (Linux /proc; wall time is meaningless on a shared machine).
+/// CPU time of this thread in seconds (wall time is meaningless on a shared machine). Through
+/// `clock_gettime`, which is exact: /proc/thread-self/schedstat only advances at scheduler
+/// ticks (4 ms here), too coarse for runs of a few tens of milliseconds.
 fn cpu_seconds() -> Option<f64> {
-    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    Some(text.split_whitespace().next()?.parse::<f64>().ok()? * 1e-9)
+    #[cfg(target_os = "linux")]
+    {
+        let mut time = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        // SAFETY: clock_gettime writes the timespec it is given.
+        if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut time) } == 0 {
+            return Some(time.tv_sec as f64 + time.tv_nsec as f64 * 1e-9);
+        }
+    }
+    None
 }
 
 fn main() {
