@@ -208,7 +208,8 @@ const REFRESH_COLLISIONS_PER_PARTICLE: u64 = 8;
 /// Fraction of a species' particles (at most) above its cap at a refresh. A larger tail raises
 /// the acceptance (5%: 0.35 in d = 2, 0.40 in d = 3; 2%: 0.32, 0.36) but costs more in tail
 /// bookkeeping, excess candidates and re-tests, whose branches are unpredictable: measured
-/// (bench/bench_dsmc.py), 2% is 10–15% faster than 5%, and 1% no faster than 2%.
+/// (N = 10⁵, docs/dsmc.md), 2% is 6% (d = 3) and 4% (d = 2) faster than 5%; 1% and 3% are
+/// within 1% of 2%, 10% is 18% slower.
 const TAIL_FRACTION: f64 = 0.02;
 /// Marks a particle that is not in its species' tail list.
 const NOT_IN_TAIL: u32 = u32::MAX;
