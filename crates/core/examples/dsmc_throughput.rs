@@ -6,10 +6,19 @@ use deltamix_core::dsmc::{Dsmc, DsmcConfig};
 use deltamix_core::mixture::Mixture;
 use std::time::Instant;
 
-/// CPU time of this thread in seconds (Linux /proc; wall time is meaningless on a shared machine).
+/// CPU time of this thread in seconds (wall time is meaningless on a shared machine). Through
+/// `clock_gettime`, which is exact: /proc/thread-self/schedstat only advances at scheduler
+/// ticks (4 ms here), too coarse for runs of a few tens of milliseconds.
 fn cpu_seconds() -> Option<f64> {
-    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    Some(text.split_whitespace().next()?.parse::<f64>().ok()? * 1e-9)
+    #[cfg(target_os = "linux")]
+    {
+        let mut time = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        // SAFETY: clock_gettime writes the timespec it is given.
+        if unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut time) } == 0 {
+            return Some(time.tv_sec as f64 + time.tv_nsec as f64 * 1e-9);
+        }
+    }
+    None
 }
 
 fn main() {
@@ -32,15 +41,17 @@ fn main() {
     let config = DsmcConfig {
         particles,
         seed: 1,
-        initial_temperatures: vec![10.0, 10.0],
+        // The theory's steady state (deltamix.dsmc.default_initial_temperatures), so that the
+        // timed part is stationary, as in bench/bench_dsmc.py.
+        initial_temperatures: if dim == 2 { vec![5.98796635, 6.29289879] } else { vec![5.7243139, 5.98250232] },
         sample_interval: 1e30,
         histogram_bins: 1,
         histogram_max_speed: 6.0,
         histogram_from_collisions: u64::MAX,
     };
     let mut dsmc = Dsmc::new(&mixture, &config).unwrap();
-    // Relax first, then time.
-    let warm = (particles as f64 * 2.0) as u64;
+    // Relax first (2 collisions per particle, as in bench/bench_dsmc.py), then time.
+    let warm = particles as u64;
     dsmc.advance(warm, f64::INFINITY);
     let target = warm + (particles as f64 * per_particle / 2.0) as u64;
     let (c0, k0) = (dsmc.total_collisions(), dsmc.candidates());
