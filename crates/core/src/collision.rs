@@ -65,13 +65,27 @@ impl PairRule {
         for k in 0..D {
             normal_g += s_hat[k] * (v1[k] - v2[k]);
         }
+        self.collide_with_normal_g(v1, v2, s_hat, normal_g);
+        normal_g
+    }
+
+    /// [`PairRule::collide`] when `normal_g = ŝ·(v1 − v2)` is already known (the DSMC engine
+    /// draws `ŝ` at a given angle to `g`, so it knows `ŝ·g` before `ŝ`, off the dependency
+    /// chain): the same update with that value.
+    #[inline(always)]
+    pub fn collide_with_normal_g<const D: usize>(
+        &self,
+        v1: &mut [f64; D],
+        v2: &mut [f64; D],
+        s_hat: &[f64; D],
+        normal_g: f64,
+    ) {
         let change_1 = self.kick_1 * normal_g + self.inject_1;
         let change_2 = self.kick_2 * normal_g + self.inject_2;
         for k in 0..D {
             v1[k] -= change_1 * s_hat[k];
             v2[k] += change_2 * s_hat[k];
         }
-        normal_g
     }
 
     /// The restituting collision (eqs. 1.6–1.7): the pre-collisional velocities that the direct

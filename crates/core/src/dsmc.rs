@@ -103,7 +103,10 @@ use std::fmt;
 
 pub mod random;
 
-use random::{collision_normal, index_and_fraction, standard_normal_pair, uniform_index_32, unit_fraction};
+use random::{
+    collision_normal, index_and_fraction, normal_about, standard_normal_pair, uniform_index_32, unit_fraction,
+    HemispherePoints,
+};
 
 /// Error for a DSMC set-up that cannot run, naming the field and the allowed range.
 #[derive(Debug, Clone, PartialEq)]
@@ -247,13 +250,47 @@ struct Kind {
 }
 
 /// A column of the alias table in the form the event loop uses: draw the column from the top
-/// 32 bits of a word times the number of columns, keep kind `kept` if the low 32 bits of that
-/// product are below `threshold` (= ⌊keep·2³²⌋, an integer test), else take kind `alias`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// 32 bits of a word times the number of columns, keep its own kind (`choices[1]`) if the low
+/// 32 bits of that product are below `threshold` (= ⌊keep·2³²⌋, an integer test), else take
+/// its alias (`choices[0]`). The two kinds' draw data sit in the column itself, so that a
+/// draw needs one table load, not a column and then a kind.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
 struct Column {
     threshold: u64,
-    kept: u32,
-    alias: u32,
+    choices: [DrawKind; 2],
+}
+
+/// What drawing a candidate of a kind needs: its index in `kinds`, the particle ranges of its
+/// species i and j with the rejection thresholds `2³² mod count` of Lemire's exactly uniform
+/// index (precomputed: no division when drawing), and the bulk bound `C_i + C_j`.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+struct DrawKind {
+    cap_sum: f64,
+    index: u32,
+    start_i: u32,
+    count_i: u32,
+    start_j: u32,
+    count_j: u32,
+    reject_i: u32,
+    reject_j: u32,
+    excess: bool,
+}
+
+impl DrawKind {
+    fn of(kinds: &[Kind], index: usize) -> Self {
+        let kind = &kinds[index];
+        DrawKind {
+            cap_sum: kind.cap_sum,
+            index: index as u32,
+            start_i: kind.start_i as u32,
+            count_i: kind.count_i,
+            start_j: kind.start_j as u32,
+            count_j: kind.count_j,
+            reject_i: lemire_threshold(kind.count_i),
+            reject_j: lemire_threshold(kind.count_j),
+            excess: kind.excess,
+        }
+    }
 }
 
 impl Kind {
@@ -389,21 +426,19 @@ impl Batch {
             let fraction = ((word & 0xffff_ffff) as i64) as f64 * TWO_POW_M32;
             self.fraction[k] = fraction;
             let column_product = (word >> 32) * column_count;
-            // SAFETY: (word >> 32)·count < 2³²·count, so the column is below count; `kept` and
-            // `alias` are kinds (set_kinds).
+            // SAFETY: (word >> 32)·count < 2³²·count, so the column is below count.
             let column = unsafe { columns.get_unchecked((column_product >> 32) as usize) };
-            let index = if (column_product & 0xffff_ffff) < column.threshold { column.kept } else { column.alias };
-            self.kind[k] = index as u16;
-            debug_assert!((index as usize) < kinds.len());
-            let kind = unsafe { kinds.get_unchecked(index as usize) };
+            let kind = &column.choices[((column_product & 0xffff_ffff) < column.threshold) as usize];
+            self.kind[k] = kind.index as u16;
+            debug_assert!((kind.index as usize) < kinds.len());
             if kind.excess {
                 self.a[k] = UNDRAWN;
                 self.b[k] = UNDRAWN;
             } else {
                 self.threshold[k] = fraction * kind.cap_sum;
                 let word = rng.next_u64();
-                let a = kind.start_i + draw_index(rng, (word >> 32) as u32, kind.count_i);
-                let b = kind.start_j + draw_index(rng, word as u32, kind.count_j);
+                let a = kind.start_i as usize + draw_index_below(rng, (word >> 32) as u32, kind.count_i, kind.reject_i);
+                let b = kind.start_j as usize + draw_index_below(rng, word as u32, kind.count_j, kind.reject_j);
                 prefetch_particle(velocities, a);
                 prefetch_particle(velocities, b);
                 self.a[k] = a as u32;
@@ -553,6 +588,8 @@ pub struct DsmcEngine<const D: usize> {
     /// (Boxed: swapping them swaps two pointers.)
     batch: Box<Batch>,
     ahead: Box<Batch>,
+    /// d = 3: the cosine-weighted hemisphere points of the next collisions' `ŝ`, drawn ahead.
+    hemisphere: HemispherePoints,
     rng: Xoshiro256PlusPlus,
 }
 
@@ -641,7 +678,12 @@ fn set_kinds(
     build_alias(weights, &mut keep, &mut alias);
     for (k, kind) in kinds.iter_mut().enumerate() {
         (kind.keep, kind.alias) = (keep[k], alias[k]);
-        columns[k] = Column { threshold: (keep[k] * 4_294_967_296.0) as u64, kept: k as u32, alias: alias[k] as u32 };
+    }
+    for (k, column) in columns.iter_mut().enumerate() {
+        *column = Column {
+            threshold: (keep[k] * 4_294_967_296.0) as u64,
+            choices: [DrawKind::of(kinds, alias[k]), DrawKind::of(kinds, k)],
+        };
     }
 }
 
@@ -741,6 +783,31 @@ fn excess_candidate<const D: usize>(
     let first = (rng.next_u64() >> 32) as u32;
     let b = mj.start + draw_index(rng, first, mj.count as u32);
     Some((a, b, j, m.excess_sum / m.excess_bound))
+}
+
+/// `2³² mod n`: Lemire's multiply-shift `⌊word·n/2³²⌋` is exactly uniform on `0..n` when
+/// the words whose low product half is below this are rejected (0 for n = 0).
+fn lemire_threshold(n: u32) -> u32 {
+    if n == 0 {
+        0
+    } else {
+        n.wrapping_neg() % n
+    }
+}
+
+/// [`draw_index`] with its rejection threshold precomputed (`lemire_threshold(n)`): the same
+/// index from the same words.
+#[inline(always)]
+fn draw_index_below(rng: &mut Xoshiro256PlusPlus, first: u32, n: u32, threshold: u32) -> usize {
+    debug_assert_eq!(threshold, lemire_threshold(n));
+    let mut word = first;
+    loop {
+        let product = word as u64 * n as u64;
+        if product as u32 >= threshold {
+            return (product >> 32) as usize;
+        }
+        word = (rng.next_u64() >> 32) as u32;
+    }
 }
 
 /// A uniform index in `0..n` (exactly), from the 32-bit halves of fresh words as needed.
@@ -899,7 +966,7 @@ impl<const D: usize> DsmcEngine<D> {
             majorants,
             kappa,
             kind_weights: vec![0.0; kinds.len()],
-            columns: vec![Column { threshold: 0, kept: 0, alias: 0 }; kinds.len()],
+            columns: vec![Column::default(); kinds.len()],
             kinds,
             partner_cumulative,
             class_counts: vec![0; CAP_CLASSES],
@@ -924,6 +991,7 @@ impl<const D: usize> DsmcEngine<D> {
             density,
             batch: Box::new(Batch::new()),
             ahead: Box::new(Batch::new()),
+            hemisphere: HemispherePoints::default(),
             rng,
         };
         engine.refresh();
@@ -1110,6 +1178,7 @@ impl<const D: usize> DsmcEngine<D> {
             trials,
             batch,
             ahead,
+            hemisphere,
             rng: engine_rng,
             ..
         } = self;
@@ -1211,9 +1280,17 @@ impl<const D: usize> DsmcEngine<D> {
 
             // A collision, with ŝ of density (ŝ·ĝ)Θ(ŝ·ĝ)/B_1.
             let g = difference(&v1, &v2);
-            let s_hat = collision_normal::<D, _>(&g, squared(&g).sqrt(), rng);
+            let g_norm = squared(&g).sqrt();
             // SAFETY: i·s + j < s² = rules.len().
-            unsafe { rules.get_unchecked(i * s + j) }.collide(&mut v1, &mut v2, &s_hat);
+            let rule = unsafe { rules.get_unchecked(i * s + j) };
+            if D == 3 {
+                // ŝ = z ĝ + x e₁ + y e₂ has ŝ·g = z|g|, known before ŝ itself.
+                let point = hemisphere.take(rng);
+                let s_hat = normal_about(&g, g_norm, point);
+                rule.collide_with_normal_g(&mut v1, &mut v2, &s_hat, point[2] * g_norm);
+            } else {
+                rule.collide(&mut v1, &mut v2, &collision_normal(&g, g_norm, rng));
+            }
             // SAFETY: as above.
             unsafe {
                 *velocities.get_unchecked_mut(a) = v1;

@@ -114,10 +114,10 @@ pub fn standard_normal_pair<R: Rng>(rng: &mut R) -> (f64, f64) {
 /// `g_norm` must be `|g| > 0`. Exact for both dimensions:
 /// - d = 2: `ŝ = √(1−t²) ĝ + t ĝ⊥` with `t = sin ψ` uniform in (−1, 1): the density of the
 ///   angle ψ to ĝ is then `cos ψ / 2` on (−π/2, π/2).
-/// - d = 3: `ŝ = (ĝ + w)/|ĝ + w|` with `w` uniform on the unit sphere: the point ĝ + w lies on
-///   the sphere of radius 1 about ĝ, whose polar angle θ about ĝ obeys `cos²θ = (1 + ĝ·w)/2`,
-///   uniform in (0, 1), which is the cosine-weighted hemisphere. `w` from Marsaglia's disk
-///   method; no trigonometric function is evaluated.
+/// - d = 3: `(x, y)` uniform in the unit disk (by rejection) and `z = √(1 − x² − y²)` give the
+///   cosine-weighted hemisphere about the z axis (the projection of the disk onto it, Malley's
+///   method); `ŝ = z ĝ + x e₁ + y e₂` carries it onto the one about ĝ (see `hemisphere_about`).
+///   No trigonometric function is evaluated.
 #[inline(always)]
 pub fn collision_normal<const D: usize, R: Rng>(g: &[f64; D], g_norm: f64, rng: &mut R) -> [f64; D] {
     let mut s_hat = [0.0; D];
@@ -129,31 +129,121 @@ pub fn collision_normal<const D: usize, R: Rng>(g: &[f64; D], g_norm: f64, rng: 
         s_hat[0] = c * g[0] - t * g[1];
         s_hat[1] = c * g[1] + t * g[0];
     } else {
-        loop {
-            let (x1, x2) = signed_pair(rng.next_u64());
-            let r2 = x1 * x1 + x2 * x2;
-            if r2 >= 1.0 {
-                continue;
-            }
-            let root = 2.0 * (1.0 - r2).sqrt();
-            // The unnormalised direction g + |g| w.
-            let w = [x1 * root, x2 * root, 1.0 - 2.0 * r2];
-            let mut norm2 = 0.0;
-            for k in 0..D {
-                s_hat[k] = g[k] + g_norm * w[k];
-                norm2 += s_hat[k] * s_hat[k];
-            }
-            // w = −ĝ (to round-off) leaves no direction; it has probability ~1e-18.
-            if !(norm2 > 1e-24 * g_norm * g_norm) {
-                continue;
-            }
-            let inverse = 1.0 / norm2.sqrt();
-            for c in s_hat.iter_mut() {
-                *c *= inverse;
-            }
-            break;
+        s_hat = normal_about(g, g_norm, cosine_hemisphere_point(rng));
+    }
+    s_hat
+}
+
+/// A point `(x, y, z)` of the unit hemisphere `z > 0` with density `z/π` (cosine-weighted):
+/// `(x, y)` uniform in the unit disk by rejection, `z = √(1 − x² − y²)` (Malley's method: the
+/// disk's projection onto the hemisphere).
+#[inline(always)]
+pub fn cosine_hemisphere_point<R: Rng>(rng: &mut R) -> [f64; 3] {
+    loop {
+        let (x, y) = signed_pair(rng.next_u64());
+        let r2 = x * x + y * y;
+        if r2 < 1.0 {
+            return [x, y, (1.0 - r2).sqrt()];
         }
     }
+}
+
+/// Words drawn per refill of [`HemispherePoints`] (about 50 points).
+const HEMISPHERE_WORDS: usize = 64;
+
+/// [`cosine_hemisphere_point`]s drawn ahead, a block at a time: the disk rejection (one point
+/// in five) then costs no mispredicted branch, and the square root is off the collision's
+/// dependency chain. The points are the same as drawn one by one from the same words; which
+/// words they take depends only on the sequence of draws, so runs stay reproducible.
+#[derive(Clone, Debug)]
+pub struct HemispherePoints {
+    points: Vec<[f64; 3]>,
+    next: usize,
+    len: usize,
+}
+
+impl Default for HemispherePoints {
+    fn default() -> Self {
+        HemispherePoints { points: vec![[0.0; 3]; HEMISPHERE_WORDS], next: 0, len: 0 }
+    }
+}
+
+impl HemispherePoints {
+    /// The next point, refilling from `rng` when the block is used up.
+    #[inline(always)]
+    pub fn take<R: Rng>(&mut self, rng: &mut R) -> [f64; 3] {
+        while self.next == self.len {
+            self.refill(rng);
+        }
+        // SAFETY: next < len ≤ points.len().
+        let point = unsafe { *self.points.get_unchecked(self.next) };
+        self.next += 1;
+        point
+    }
+
+    #[inline(never)]
+    fn refill<R: Rng>(&mut self, rng: &mut R) {
+        let points = &mut self.points[..HEMISPHERE_WORDS];
+        let mut len = 0;
+        for _ in 0..HEMISPHERE_WORDS {
+            let (x, y) = signed_pair_by_bits(rng.next_u64());
+            let r2 = x * x + y * y;
+            // Written always, kept (len advanced) only inside the disk: no branch.
+            // SAFETY: len ≤ the number of words drawn before this one < HEMISPHERE_WORDS.
+            unsafe { *points.get_unchecked_mut(len) = [x, y, r2] };
+            len += (r2 < 1.0) as usize;
+        }
+        for point in &mut points[..len] {
+            point[2] = (1.0 - point[2]).sqrt();
+        }
+        self.len = len;
+        self.next = 0;
+    }
+}
+
+/// [`signed_pair`] through the bits of `2^52 + k` (the same values, exactly), which vectorises.
+#[inline(always)]
+fn signed_pair_by_bits(word: u64) -> (f64, f64) {
+    const TWO_POW_52: u64 = 0x4330_0000_0000_0000;
+    let offset = 4_503_599_627_370_496.0 + 2_147_483_648.0; // 2^52 + 2^31
+    let high = f64::from_bits(TWO_POW_52 | (word >> 32)) - offset;
+    let low = f64::from_bits(TWO_POW_52 | (word & 0xffff_ffff)) - offset;
+    (high * TWO_POW_M31, low * TWO_POW_M31)
+}
+
+/// `ŝ` of density `(ŝ·ĝ)Θ(ŝ·ĝ)/π` in d = 3 from a cosine-weighted hemisphere point
+/// (`point = (x, y, z)`): `ŝ = z ĝ + x e₁ + y e₂` (see `hemisphere_about`). `g_norm = |g| > 0`.
+#[inline(always)]
+pub fn normal_about<const D: usize>(g: &[f64; D], g_norm: f64, point: [f64; 3]) -> [f64; D] {
+    let [x, y, z] = point;
+    // |g|(|g| + |g_z|) must neither underflow nor overflow; far outside the range of any run
+    // (a well-predicted branch), the basis is built about ĝ instead.
+    if g_norm > 1e-150 && g_norm < 1e150 {
+        hemisphere_about(g, g_norm, x, y, z)
+    } else {
+        let g_hat: [f64; D] = std::array::from_fn(|k| g[k] / g_norm);
+        hemisphere_about(&g_hat, 1.0, x, y, z)
+    }
+}
+
+/// `ŝ = z ĝ + x e₁ + y e₂` for the orthonormal basis `(e₁, e₂, ĝ)` of Duff et al. (2017,
+/// "Building an orthonormal basis, revisited"), written in `g` itself: with `σ = sign g_z`,
+/// `q = 1/(|g| (|g| + |g_z|))` and `p = x g_x + y g_y`,
+/// `ŝ = (x + g_x (z/|g| − q p), y + g_y (z/|g| − q p), (z g_z − σ p)/|g|)`, where
+/// `1/|g| = q (|g| + |g_z|)`: one division and no square root on the chain from `g` to `ŝ`
+/// beyond `|g|` itself (the basis is continuous except across g_z = 0, where both signs
+/// give a valid basis).
+#[inline(always)]
+fn hemisphere_about<const D: usize>(g: &[f64; D], g_norm: f64, x: f64, y: f64, z: f64) -> [f64; D] {
+    let mut s_hat = [0.0; D];
+    let (gx, gy, gz) = (g[0], g[1], g[D - 1]);
+    let l_plus = g_norm + gz.abs();
+    let q = 1.0 / (g_norm * l_plus);
+    let p = x * gx + y * gy;
+    let along = q * (z * l_plus - p);
+    s_hat[0] = x + gx * along;
+    s_hat[1] = y + gy * along;
+    s_hat[D - 1] = (z * gz - 1.0f64.copysign(gz) * p) * (q * l_plus);
     s_hat
 }
 
@@ -193,7 +283,7 @@ mod tests {
         assert!((m4 / samples - 3.0).abs() < 5.0 * (96.0 / samples).sqrt());
     }
 
-    fn check_cosine_law<const D: usize>() {
+    fn check_cosine_law<const D: usize>(mut normal: impl FnMut(&[f64; D], f64, &mut Xoshiro256PlusPlus) -> [f64; D]) {
         // ⟨(ŝ·ĝ)^k⟩ over the density (ŝ·ĝ)Θ/B_1 is B_{k+1}/B_1, B_k = π^{(d−1)/2} Γ((k+1)/2)/Γ((k+d)/2):
         // d=2: ⟨cos⟩ = π/4, ⟨cos²⟩ = 2/3; d=3: ⟨cos⟩ = 2/3, ⟨cos²⟩ = 1/2.
         let (first, second) = if D == 2 { (std::f64::consts::PI / 4.0, 2.0 / 3.0) } else { (2.0 / 3.0, 0.5) };
@@ -207,7 +297,7 @@ mod tests {
                 *c = ((trial * 7 + k * 3) % 11) as f64 - 5.0 + 0.25;
             }
             let g_norm = g.iter().map(|c| c * c).sum::<f64>().sqrt();
-            let s = collision_normal::<D, _>(&g, g_norm, &mut rng);
+            let s = normal(&g, g_norm, &mut rng);
             let norm = s.iter().map(|c| c * c).sum::<f64>().sqrt();
             worst_norm = worst_norm.max((norm - 1.0).abs());
             let cos: f64 = s.iter().zip(&g).map(|(a, b)| a * b).sum::<f64>() / g_norm;
@@ -233,11 +323,49 @@ mod tests {
 
     #[test]
     fn collision_normals_follow_the_cosine_law_2d() {
-        check_cosine_law::<2>();
+        check_cosine_law::<2>(|g, g_norm, rng| collision_normal(g, g_norm, rng));
     }
 
     #[test]
     fn collision_normals_follow_the_cosine_law_3d() {
-        check_cosine_law::<3>();
+        check_cosine_law::<3>(|g, g_norm, rng| collision_normal(g, g_norm, rng));
+    }
+
+    #[test]
+    fn hemisphere_points_drawn_ahead_follow_the_cosine_law_3d() {
+        let mut points = HemispherePoints::default();
+        check_cosine_law::<3>(|g, g_norm, rng| normal_about(g, g_norm, points.take(rng)));
+    }
+
+    #[test]
+    fn signed_pairs_by_bits_are_the_signed_pairs() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+        for word in [0, u64::MAX, 1 << 31, (1 << 31) << 32, 0x8000_0000_7fff_ffff].into_iter().chain((0..10_000).map(|_| rng.next_u64())) {
+            assert_eq!(signed_pair_by_bits(word), signed_pair(word));
+        }
+    }
+
+    #[test]
+    fn hemisphere_points_drawn_ahead_are_the_ones_drawn_one_by_one() {
+        let (mut ahead, mut one_by_one) = (Xoshiro256PlusPlus::seed_from_u64(3), Xoshiro256PlusPlus::seed_from_u64(3));
+        let mut points = HemispherePoints::default();
+        for _ in 0..1000 {
+            assert_eq!(points.take(&mut ahead), cosine_hemisphere_point(&mut one_by_one));
+        }
+    }
+
+    #[test]
+    fn normals_about_tiny_and_huge_relative_velocities_are_unit_and_forward() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(9);
+        for scale in [1e-150, 1e-100, 1.0, 1e100, 1e150] {
+            for g in [[0.3, -0.4, 1e-3], [1.0, 2.0, -3.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]] {
+                let g = g.map(|c: f64| c * scale);
+                let g_norm = g.iter().map(|c| c * c).sum::<f64>().sqrt();
+                let s = normal_about(&g, g_norm, cosine_hemisphere_point(&mut rng));
+                let norm = s.iter().map(|c| c * c).sum::<f64>().sqrt();
+                assert!((norm - 1.0).abs() < 4.0 * f64::EPSILON, "{scale} {g:?}: |ŝ| = {norm}");
+                assert!(s.iter().zip(&g).map(|(a, b)| a * b).sum::<f64>() >= 0.0);
+            }
+        }
     }
 }
