@@ -14,7 +14,8 @@
 //! ```
 //!
 //! `n_j = n N_j/N`, and a collision applies [`PairRule::collide`] with `ŝ` drawn from the
-//! density `(ŝ·ĝ)Θ(ŝ·ĝ)/B_1` ([`random::collision_normal`]). In the particle system each
+//! density `(ŝ·ĝ)Θ(ŝ·ĝ)/B_1` ([`random::collision_normal`]; in d = 3 from hemisphere points
+//! drawn ahead, [`random::HemispherePoints`] and [`random::normal_about`]). In the particle system each
 //! pair `(a, b)`, `a ∈ i`, `b ∈ j`, collides at the rate `κ_ij |g_ab|` with
 //!
 //! ```text
