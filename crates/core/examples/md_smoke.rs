@@ -1,4 +1,4 @@
-//! Quick engine timing without Python: `cargo run --release -p deltamix-core --example md_smoke -- D PHI N C [DELTA] [CELLS_PER_PARTICLE]`
+//! Quick engine timing without Python: `cargo run --release -p deltamix-core --example md_smoke -- D PHI N C [DELTA] [CELLS_PER_PARTICLE] [NEIGHBOUR_SHELL]`
 //! runs N collisions of warm-up, then C·N collisions, and prints collisions per CPU-second,
 //! events per collision, the energy drift (elastic), the closest pair and the invariants.
 
@@ -22,10 +22,12 @@ fn main() {
     let delta: f64 = args.get(5).map(|a| a.parse().unwrap()).unwrap_or(0.0);
     let alpha = if delta > 0.0 { 0.9 } else { 1.0 };
     let cells: f64 = args.get(6).map(|a| a.parse().unwrap()).unwrap_or(0.0);
+    let shell: f64 = args.get(7).map(|a| a.parse().unwrap()).unwrap_or(-1.0);
     let mixture = Mixture::new(dim, vec![1.0], vec![1.0], vec![1.0], phi, vec![alpha], vec![delta], vec![1.0]).unwrap();
     let mut config = MdConfig::new(n);
     config.sample_interval = 1e9;
     config.cells_per_particle = cells;
+    config.neighbour_shell = shell;
     let start = Instant::now();
     let mut md = Md::new(&mixture, config).unwrap();
     let init = start.elapsed().as_secs_f64();

@@ -121,7 +121,14 @@ impl Reference {
 }
 
 fn compare_with_reference(m: &Mixture, n: usize, collisions: u64, seed: u64) {
+    compare_with_reference_shell(m, n, collisions, seed, -1.0)
+}
+
+/// As [`compare_with_reference`] with the engine's `neighbour_shell` (0: cell crossings, > 0:
+/// neighbour lists of that shell).
+fn compare_with_reference_shell(m: &Mixture, n: usize, collisions: u64, seed: u64, shell: f64) {
     let mut c = config(n, seed);
+    c.neighbour_shell = shell;
     c.placement = Placement::Random;
     c.sample_interval = 1e9;
     let mut md = Md::new(m, c).unwrap();
@@ -165,13 +172,32 @@ fn matches_brute_force_reference_delta_model_binary_spheres() {
     compare_with_reference(&mixture(3, 0.2, &[2.0, 1.0], &[0.8, 1.0], 0.8, 0.3), 60, 150, 4);
 }
 
+#[test]
+fn matches_brute_force_reference_with_neighbour_lists_and_with_cell_crossings() {
+    // Both prediction schemes, whatever the automatic choice, on dense and dilute systems;
+    // long free paths (dilute) cross many shells.
+    compare_with_reference_shell(&mixture(2, 0.3, &[1.0], &[1.0], 1.0, 0.0), 40, 150, 31, 0.4);
+    compare_with_reference_shell(&mixture(2, 0.3, &[1.0], &[1.0], 1.0, 0.0), 40, 150, 31, 0.0);
+    compare_with_reference_shell(&mixture(2, 0.03, &[1.0], &[1.0], 1.0, 0.0), 40, 35, 32, 1.5);
+    compare_with_reference_shell(&mixture(3, 0.2, &[2.0, 1.0], &[0.8, 1.0], 0.8, 0.3), 60, 150, 33, 0.3);
+    compare_with_reference_shell(&mixture(3, 0.2, &[2.0, 1.0], &[0.8, 1.0], 0.8, 0.3), 60, 150, 33, 0.0);
+    compare_with_reference_shell(&mixture(3, 0.4, &[1.0], &[1.0], 1.0, 0.0), 60, 150, 34, 0.5);
+}
+
 fn run_and_check_conservation(m: &Mixture, n: usize, collisions_per_particle: f64, seed: u64) -> Md {
     run_and_check_conservation_with(m, n, collisions_per_particle, seed, 0.05)
 }
 
 fn run_and_check_conservation_with(m: &Mixture, n: usize, collisions_per_particle: f64, seed: u64, sample_interval: f64) -> Md {
+    run_and_check_conservation_shell(m, n, collisions_per_particle, seed, sample_interval, -1.0)
+}
+
+/// Runs, then checks momentum (and elastic energy) conservation, no overlap and the engine's
+/// invariants (with neighbour lists: every overlapping-shell pair listed, symmetrically).
+fn run_and_check_conservation_shell(m: &Mixture, n: usize, collisions_per_particle: f64, seed: u64, sample_interval: f64, shell: f64) -> Md {
     let mut c = config(n, seed);
     c.sample_interval = sample_interval;
+    c.neighbour_shell = shell;
     let mut md = Md::new(m, c).unwrap();
     let energy = md.kinetic_energy();
     let momentum_scale: f64 = {
@@ -219,6 +245,14 @@ fn dense_delta_model_disks_never_overlap() {
     let m = mixture(2, 0.5, &[1.0, 1.0], &[1.0, 1.0], 0.7, 0.5);
     let md = run_and_check_conservation(&m, 1000, 2000.0, 14);
     assert!(md.measurements().series.time.len() > 10);
+}
+
+#[test]
+fn neighbour_lists_conserve_and_never_overlap_in_both_dimensions() {
+    run_and_check_conservation_shell(&mixture(2, 0.5, &[1.0, 1.0], &[1.0, 1.0], 0.7, 0.5), 1000, 1000.0, 41, 0.05, 0.5);
+    run_and_check_conservation_shell(&mixture(2, 0.3, &[1.0], &[1.0], 1.0, 0.0), 1000, 200.0, 42, 0.05, 0.3);
+    run_and_check_conservation_shell(&mixture(3, 0.3, &[1.0, 2.0], &[1.0, 1.3], 1.0, 0.0), 800, 200.0, 43, 0.05, 0.6);
+    run_and_check_conservation_shell(&mixture(3, 0.05, &[1.0], &[1.0], 0.8, 0.4), 500, 50.0, 44, 0.5, 2.0);
 }
 
 #[test]
@@ -292,6 +326,21 @@ fn checkpoint_round_trip_is_exact_and_resumes_bit_identically() {
     md3.run(10_000, f64::INFINITY, u64::MAX);
     restored3.run(10_000, f64::INFINITY, u64::MAX);
     assert_eq!(restored3, md3);
+    // Both prediction schemes, in both dimensions.
+    for (dim, phi, shell) in [(2, 0.4, 0.5), (2, 0.4, 0.0), (3, 0.45, 0.5), (3, 0.45, 0.0)] {
+        let m = mixture(dim, phi, &[1.0, 3.0], &[1.0, 1.2], 0.8, 0.3);
+        let mut c = config(500, 23);
+        c.neighbour_shell = shell;
+        let mut md = Md::new(&m, c).unwrap();
+        md.run(20_000, f64::INFINITY, u64::MAX);
+        let bytes = md.to_bytes();
+        let mut restored = Md::from_bytes(&bytes).unwrap();
+        assert_eq!(restored, md);
+        assert_eq!(restored.to_bytes(), bytes);
+        md.run(20_000, f64::INFINITY, u64::MAX);
+        restored.run(20_000, f64::INFINITY, u64::MAX);
+        assert_eq!(restored, md, "d = {dim}, shell {shell}");
+    }
 }
 
 #[test]

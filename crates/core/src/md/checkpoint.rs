@@ -9,11 +9,13 @@
 use super::calendar::{Calendar, Entry};
 use super::engine::{Grid, MdConfig, MdEngine, MdError, Particle, Placement, Prediction};
 use super::measure::{HistogramSnapshot, Measurements, PairHistograms, Series};
+use super::neighbours::NeighbourLists;
 use crate::mixture::Mixture;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-const MAGIC: &[u8; 8] = b"DMXMD\x00\x00\x01";
+/// Format version 2: neighbour lists (shell, centres, lists) after the particle ids.
+const MAGIC: &[u8; 8] = b"DMXMD\x00\x00\x02";
 
 #[derive(Default)]
 pub(crate) struct Writer {
@@ -131,6 +133,7 @@ impl<const D: usize> MdEngine<D> {
         w.f64(c.gr_range);
         w.u64(c.gr_bins as u64);
         w.f64(c.cells_per_particle);
+        w.f64(c.neighbour_shell);
         // Rules in force (elastic while melting, the system's afterwards): stored as (α, Δ).
         w.u64(self.rules.len() as u64);
         for rule in &self.rules {
@@ -176,6 +179,20 @@ impl<const D: usize> MdEngine<D> {
         }
         w.u32s(&self.calendar.slot);
         w.u32s(&self.ids);
+        // Neighbour lists (their order decides ties, so they are stored as they are).
+        let lists = &self.lists;
+        w.f64(lists.shell);
+        if lists.enabled() {
+            w.u64(lists.capacity as u64);
+            w.u64(lists.centre.len() as u64);
+            for centre in &lists.centre {
+                for k in 0..D {
+                    w.f64(centre[k]);
+                }
+            }
+            w.u32s(&lists.len);
+            w.u32s(&lists.entries);
+        }
         // Clocks and counters.
         w.f64(self.now);
         w.f64(self.origin);
@@ -246,6 +263,7 @@ impl<const D: usize> MdEngine<D> {
             gr_range: r.f64()?,
             gr_bins: r.u64()? as usize,
             cells_per_particle: r.f64()?,
+            neighbour_shell: r.f64()?,
         };
         let n_rules = r.u64()? as usize;
         if n_rules != s * s {
@@ -308,6 +326,35 @@ impl<const D: usize> MdEngine<D> {
         }
         let slot = r.u32s()?;
         let ids = r.u32s()?;
+        let shell = r.f64()?;
+        let sigma: Vec<f64> = (0..s * s).map(|k| mixture.sigma_ij(k / s, k % s)).collect();
+        let lists = if shell > 0.0 {
+            let mut lists = NeighbourLists::<D>::new(0, shell, &sigma);
+            lists.capacity = r.u64()? as usize;
+            let count = r.len(8 * D)?;
+            if count != n {
+                return Err(MdError("checkpoint: inconsistent sizes (corrupt data)".into()));
+            }
+            for _ in 0..n {
+                let mut c = [0.0; D];
+                for x in c.iter_mut() {
+                    *x = r.f64()?;
+                }
+                lists.centre.push(c);
+            }
+            lists.len = r.u32s()?;
+            lists.entries = r.u32s()?;
+            let consistent = lists.len.len() == n
+                && lists.entries.len() == n.saturating_mul(lists.capacity)
+                && lists.len.iter().all(|&l| l as usize <= lists.capacity)
+                && (0..n).all(|p| lists.of(p).iter().all(|&q| (q as usize) < n));
+            if !consistent {
+                return Err(MdError("checkpoint: inconsistent neighbour lists (corrupt data)".into()));
+            }
+            lists
+        } else {
+            NeighbourLists::none()
+        };
         let now = r.f64()?;
         let origin = r.f64()?;
         let events = r.u64()?;
@@ -397,6 +444,8 @@ impl<const D: usize> MdEngine<D> {
                 histograms: PairHistograms { range, bins, types, samples, all, approaching, snapshots, stride },
             },
             ids,
+            lists,
+            scratch: Vec::new(),
         })
     }
 }

@@ -22,6 +22,7 @@
 
 use super::calendar::Calendar;
 use super::measure::{Measurements, SampleInput};
+use super::neighbours::NeighbourLists;
 use crate::collision::PairRule;
 use crate::mixture::Mixture;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -84,6 +85,18 @@ pub fn auto_cells_per_particle(dim: usize, phi: f64) -> f64 {
     }
 }
 
+/// Neighbour-list shell (units of σ_max) when `neighbour_shell` is negative; 0 means cell
+/// crossings without lists. Measured (bench/bench_md.py, N = 10⁴): lists win from moderate
+/// density on; the best shell shrinks with density (the list grows as `(σ + shell)^d`, rebuilds
+/// become rarer as the shell grows).
+pub fn auto_neighbour_shell(dim: usize, phi: f64) -> f64 {
+    if dim == 3 && phi >= 0.32 {
+        0.5
+    } else {
+        0.0
+    }
+}
+
 /// Solid fraction up to which [`Placement::Auto`] uses random sequential addition: 0.45 for
 /// disks, 0.30 for spheres (below the RSA jamming limits 0.547 and 0.384).
 pub const RANDOM_PLACEMENT_LIMIT: [f64; 2] = [0.45, 0.30];
@@ -111,6 +124,11 @@ pub struct MdConfig {
     /// At most `cells_per_particle · N` cells (bounds the grid when dilute); 0 chooses
     /// [`auto_cells_per_particle`].
     pub cells_per_particle: f64,
+    /// Neighbour-list shell in units of σ_max: > 0 predicts collisions from neighbour lists
+    /// (see [`super::neighbours`]), 0 from the cells with cell-crossing events, < 0 chooses
+    /// [`auto_neighbour_shell`]. A shell too wide for the box is narrowed to fit three cells
+    /// of `σ_max + shell` per side (no lists when that leaves less than 0.05 σ_max).
+    pub neighbour_shell: f64,
 }
 
 impl MdConfig {
@@ -127,6 +145,7 @@ impl MdConfig {
             gr_range: 3.0,
             gr_bins: 300,
             cells_per_particle: 0.0,
+            neighbour_shell: -1.0,
         }
     }
 
@@ -156,6 +175,9 @@ impl MdConfig {
         if !(self.cells_per_particle.is_finite() && self.cells_per_particle >= 0.0) {
             return err(format!("cells_per_particle: must be finite and >= 0 (0: automatic), got {}", self.cells_per_particle));
         }
+        if !self.neighbour_shell.is_finite() {
+            return err(format!("neighbour_shell: must be finite (< 0: automatic), got {}", self.neighbour_shell));
+        }
         Ok(())
     }
 }
@@ -179,7 +201,8 @@ pub(crate) struct Particle<const D: usize> {
 pub(crate) struct Prediction {
     /// Earliest collision found in the neighbourhood (infinite when none).
     pub collision_time: f64,
-    /// Time at which the particle leaves its cell.
+    /// Time of the particle's next bookkeeping event: it leaves its cell (cell crossings) or
+    /// reaches the edge of its neighbour-list shell (neighbour lists).
     pub crossing_time: f64,
     /// The partner's collision counter when the collision was predicted.
     pub partner_counter: u64,
@@ -321,6 +344,10 @@ pub struct MdEngine<const D: usize> {
     /// External (user-visible, fixed) id of each internal particle index; internal indices are
     /// renumbered in cell order at every re-basing for memory locality.
     pub(crate) ids: Vec<u32>,
+    /// Neighbour lists (disabled: collisions predicted from the cells, with crossing events).
+    pub(crate) lists: NeighbourLists<D>,
+    /// Reused buffer of a list rebuild (always empty between events).
+    pub(crate) scratch: Vec<u32>,
 }
 
 
@@ -364,6 +391,18 @@ impl<const D: usize> MdEngine<D> {
             })
             .collect();
         let n = particles.len();
+        let sigma_max = mixture.diameters.iter().cloned().fold(0.0, f64::max);
+        let requested = if config.neighbour_shell < 0.0 { auto_neighbour_shell(D, mixture.phi) } else { config.neighbour_shell };
+        // Narrowed to fit three cells of σ_max + shell per side.
+        let shell = (requested * sigma_max).min(box_len / (3.0 * (1.0 + 1e-9)) - sigma_max);
+        let (lists, grid_n) = if shell >= 0.05 * sigma_max {
+            let sigma: Vec<f64> = (0..s * s).map(|k| mixture.sigma_ij(k / s, k % s)).collect();
+            let grid_n = Self::grid_size(box_len, sigma_max + shell, n, config.cells_per_particle, mixture.phi)
+                .expect("the shell was narrowed to fit three cells");
+            (NeighbourLists::new(n, shell, &sigma), grid_n)
+        } else {
+            (NeighbourLists::none(), grid_n)
+        };
         let grid = Grid { n: grid_n, len: box_len / grid_n as f64, head: vec![NONE; grid_n.pow(D as u32)], prev: vec![NONE; n], coord: vec![[0; D]; n] };
         let measurements = Measurements::new(mixture, &config, box_len, n);
         let mut engine = MdEngine {
@@ -385,11 +424,18 @@ impl<const D: usize> MdEngine<D> {
             rng,
             measurements,
             ids: (0..n as u32).collect(),
+            lists,
+            scratch: Vec::new(),
         };
         for p in 0..n {
             let coord = engine.grid.coord_of(&engine.particles[p].pos);
             engine.grid.coord[p] = coord;
             engine.insert_in_cell(p);
+        }
+        if engine.lists.enabled() {
+            for p in 0..n {
+                engine.lists.centre[p] = engine.particles[p].pos;
+            }
         }
         engine.predict_all();
         engine.renumber_in_cell_order();
@@ -419,9 +465,14 @@ impl<const D: usize> MdEngine<D> {
         for p in 0..n {
             self.particles[p].time = self.now;
         }
+        if self.lists.enabled() {
+            for p in 0..n {
+                self.collect_list(p);
+            }
+        }
         for p in 0..n {
             self.predictions[p] = Prediction::EMPTY;
-            self.predict_crossing(p);
+            self.predict_move(p);
             self.predict_collision_full(p);
         }
         let keys: Vec<f64> = self.predictions.iter().map(|e| e.key()).collect();
@@ -470,6 +521,45 @@ impl<const D: usize> MdEngine<D> {
         particle.time = self.now;
     }
 
+    /// Time of `p`'s (up to date) next bookkeeping event: its list rebuild or cell crossing.
+    #[inline]
+    fn predict_move(&mut self, p: usize) {
+        if self.lists.enabled() {
+            self.predict_rebuild(p);
+        } else {
+            self.predict_crossing(p);
+        }
+    }
+
+    /// Time at which `p` (up to date) reaches the edge of its shell, `|x + v t − c| = shell/2`,
+    /// never before now.
+    #[inline]
+    fn predict_rebuild(&mut self, p: usize) {
+        let particle = &self.particles[p];
+        let centre = &self.lists.centre[p];
+        let (mut a, mut b, mut c) = (0.0, 0.0, -self.lists.half_shell2);
+        for k in 0..D {
+            let d = particle.pos[k] - centre[k];
+            a += particle.vel[k] * particle.vel[k];
+            b += d * particle.vel[k];
+            c += d * d;
+        }
+        let t = if c >= 0.0 {
+            0.0
+        } else if a == 0.0 {
+            f64::INFINITY
+        } else {
+            // The positive root of a t² + 2b t + c = 0 (c < 0), without cancellation.
+            let root = (b * b - a * c).sqrt();
+            if b > 0.0 {
+                -c / (b + root)
+            } else {
+                (root - b) / a
+            }
+        };
+        self.predictions[p].crossing_time = self.now + t;
+    }
+
     /// Time at which `p` (up to date) leaves its cell, never before now.
     #[inline]
     fn predict_crossing(&mut self, p: usize) {
@@ -498,6 +588,53 @@ impl<const D: usize> MdEngine<D> {
         prediction.crossing = code;
     }
 
+    /// The contact test of `p` against `q` at separation `r = r_p − r_q` and relative velocity
+    /// `v = v_p − v_q`: improves `(best, partner)` (relative time) when they touch earlier.
+    /// Rejects before any square root: receding (`b = r·v ≥ 0`), the lower bound
+    /// `t ≥ (r² − σ²)/(−2b)` against `best`, a negative discriminant. An approaching pair at or
+    /// inside contact collides at once (unless the approach is tangential to rounding, which
+    /// would not separate it); ties at time 0 go to the lower index.
+    #[inline(always)]
+    fn pair_test(r: &[f64; D], v: &[f64; D], sigma2: f64, q: u32, best: &mut f64, partner: &mut u32) {
+        let mut b = 0.0;
+        for k in 0..D {
+            b += r[k] * v[k];
+        }
+        if b >= 0.0 {
+            return;
+        }
+        let mut r2 = 0.0;
+        for k in 0..D {
+            r2 += r[k] * r[k];
+        }
+        let gap = r2 - sigma2;
+        if gap <= 0.0 {
+            let mut v2 = 0.0;
+            for k in 0..D {
+                v2 += v[k] * v[k];
+            }
+            if b * b > GRAZING * r2 * v2 && (0.0 < *best || (0.0 == *best && q < *partner)) {
+                *best = 0.0;
+                *partner = q;
+            }
+        } else if gap < -2.0 * b * *best {
+            let mut v2 = 0.0;
+            for k in 0..D {
+                v2 += v[k] * v[k];
+            }
+            let discriminant = b * b - v2 * gap;
+            // discriminant = (r·v)² at contact: a contact whose normal velocity is at rounding
+            // level is no collision.
+            if discriminant > GRAZING * sigma2 * v2 {
+                let t = gap / (-b + discriminant.sqrt());
+                if t < *best {
+                    *best = t;
+                    *partner = q;
+                }
+            }
+        }
+    }
+
     /// Scans the given cells for the earliest collision of `p` (up to date) before `best`
     /// (relative time). Returns the improved `(best, partner)`.
     #[inline]
@@ -514,52 +651,113 @@ impl<const D: usize> MdEngine<D> {
                     let dt = self.now - other.time;
                     let mut r = [0.0; D];
                     let mut v = [0.0; D];
-                    let mut b = 0.0;
                     for k in 0..D {
                         r[k] = me.pos[k] - (other.pos[k] + other.vel[k] * dt) - shift[k];
                         v[k] = me.vel[k] - other.vel[k];
-                        b += r[k] * v[k];
                     }
-                    if b < 0.0 {
-                        let mut r2 = 0.0;
-                        for k in 0..D {
-                            r2 += r[k] * r[k];
-                        }
-                        let sigma2 = self.sigma2[row + other.species as usize];
-                        let gap = r2 - sigma2;
-                        if gap <= 0.0 {
-                            // At or inside contact and approaching: collide now (unless the
-                            // approach is tangential to rounding, which would not separate).
-                            let mut v2 = 0.0;
-                            for k in 0..D {
-                                v2 += v[k] * v[k];
-                            }
-                            if b * b > GRAZING * r2 * v2 && (0.0 < best || (0.0 == best && q < partner)) {
-                                best = 0.0;
-                                partner = q;
-                            }
-                        } else if gap < -2.0 * b * best {
-                            let mut v2 = 0.0;
-                            for k in 0..D {
-                                v2 += v[k] * v[k];
-                            }
-                            let discriminant = b * b - v2 * gap;
-                            // discriminant = (r·v)² at contact: a contact whose normal velocity is
-                            // at rounding level is no collision.
-                            if discriminant > GRAZING * sigma2 * v2 {
-                                let t = gap / (-b + discriminant.sqrt());
-                                if t < best {
-                                    best = t;
-                                    partner = q;
-                                }
-                            }
-                        }
-                    }
+                    Self::pair_test(&r, &v, self.sigma2[row + other.species as usize], q, &mut best, &mut partner);
                 }
                 q = next;
             }
         });
         (best, partner)
+    }
+
+    /// Scans `p`'s (up to date) neighbour list for its earliest collision. Positions stay
+    /// within half a shell of centres in `[0, L)`, so one image shift finds the nearest image.
+    #[inline]
+    fn scan_list(&self, p: usize) -> (f64, u32) {
+        let me = self.particles[p];
+        let s = self.mixture.species();
+        let row = me.species as usize * s;
+        let half_box = 0.5 * self.box_len;
+        let (mut best, mut partner) = (f64::INFINITY, NONE);
+        for &q in self.lists.of(p) {
+            let other = &self.particles[q as usize];
+            let dt = self.now - other.time;
+            let mut r = [0.0; D];
+            let mut v = [0.0; D];
+            for k in 0..D {
+                let mut x = me.pos[k] - (other.pos[k] + other.vel[k] * dt);
+                if x > half_box {
+                    x -= self.box_len;
+                } else if x < -half_box {
+                    x += self.box_len;
+                }
+                r[k] = x;
+                v[k] = me.vel[k] - other.vel[k];
+            }
+            Self::pair_test(&r, &v, self.sigma2[row + other.species as usize], q, &mut best, &mut partner);
+        }
+        (best, partner)
+    }
+
+    /// Fills `p`'s (empty) list with every particle whose sphere overlaps `p`'s (centres
+    /// closer than `σ_pq + shell`), from the cells around `p`'s centre; one-sided (the caller
+    /// keeps the lists symmetric).
+    fn collect_list(&mut self, p: usize) {
+        let mut found = std::mem::take(&mut self.scratch);
+        let centre = self.lists.centre[p];
+        let s = self.mixture.species();
+        let row = self.particles[p].species as usize * s;
+        self.grid.for_each_neighbour(&self.grid.coord[p], self.box_len, None, |cell, shift| {
+            let mut q = self.grid.head[cell];
+            while q != NONE {
+                let other = &self.particles[q as usize];
+                if q as usize != p {
+                    let c = &self.lists.centre[q as usize];
+                    let mut d2 = 0.0;
+                    for k in 0..D {
+                        let x = centre[k] - c[k] - shift[k];
+                        d2 += x * x;
+                    }
+                    if d2 < self.lists.cutoff2[row + other.species as usize] {
+                        found.push(q);
+                    }
+                }
+                q = other.next;
+            }
+        });
+        for &q in &found {
+            self.lists.push(p, q);
+        }
+        found.clear();
+        self.scratch = found;
+    }
+
+    /// `p` (up to date) reached the edge of its shell: new centre at its position (wrapped
+    /// into the box), new cell, new list (kept symmetric), new predictions. Its trajectory and
+    /// counter do not change, so other particles' predictions stay valid.
+    fn rebuild(&mut self, p: usize) {
+        let particle = &mut self.particles[p];
+        for k in 0..D {
+            let x = &mut particle.pos[k];
+            if *x < 0.0 {
+                *x += self.box_len;
+                if *x >= self.box_len {
+                    *x = 0.0;
+                }
+            } else if *x >= self.box_len {
+                *x -= self.box_len;
+            }
+        }
+        self.lists.centre[p] = particle.pos;
+        let start = p * self.lists.capacity;
+        for i in 0..self.lists.len[p] as usize {
+            let q = self.lists.entries[start + i] as usize;
+            self.lists.remove(q, p as u32);
+        }
+        self.lists.len[p] = 0;
+        self.remove_from_cell(p);
+        self.grid.coord[p] = self.grid.coord_of(&self.lists.centre[p]);
+        self.insert_in_cell(p);
+        self.collect_list(p);
+        for i in 0..self.lists.len[p] as usize {
+            let q = self.lists.entries[p * self.lists.capacity + i] as usize;
+            self.lists.push(q, p as u32);
+        }
+        self.predict_rebuild(p);
+        self.predict_collision_full(p);
     }
 
     /// Stores the collision found by a scan.
@@ -574,7 +772,7 @@ impl<const D: usize> MdEngine<D> {
 
     /// Earliest collision of `p` (up to date) over its whole neighbourhood.
     fn predict_collision_full(&mut self, p: usize) {
-        let (best, partner) = self.scan(p, None, f64::INFINITY, NONE);
+        let (best, partner) = if self.lists.enabled() { self.scan_list(p) } else { self.scan(p, None, f64::INFINITY, NONE) };
         self.store_collision(p, best, partner);
     }
 
@@ -685,12 +883,16 @@ impl<const D: usize> MdEngine<D> {
             self.advance(q);
             self.collide(p, q);
             for x in [p, q] {
-                self.predict_crossing(x);
+                self.predict_move(x);
                 self.predict_collision_full(x);
                 self.calendar.update(x, self.predictions[x].key());
             }
         } else {
-            self.cross(p);
+            if self.lists.enabled() {
+                self.rebuild(p);
+            } else {
+                self.cross(p);
+            }
             self.calendar.update(p, self.predictions[p].key());
         }
     }
@@ -733,6 +935,7 @@ impl<const D: usize> MdEngine<D> {
         for (k, &old) in order.iter().enumerate() {
             new_of[old as usize] = k as u32;
         }
+        self.lists.renumber(&order, &new_of);
         let map = |q: u32| if q == NONE { NONE } else { new_of[q as usize] };
         let mut particles = Vec::with_capacity(n);
         let mut prev = Vec::with_capacity(n);
@@ -993,18 +1196,60 @@ impl<const D: usize> MdEngine<D> {
                 return Err(format!("particle {p}'s clock is ahead of the current time"));
             }
             let dt = self.now - particle.time;
+            // With lists the cell holds the particle's centre, and the particle stays within
+            // half a shell of it.
+            let mut displacement2 = 0.0;
             for k in 0..D {
                 let x = particle.pos[k] + particle.vel[k] * dt;
+                let (x, in_cell) = if self.lists.enabled() { (self.lists.centre[p][k], x - self.lists.centre[p][k]) } else { (x, 0.0) };
+                displacement2 += in_cell * in_cell;
                 let c = self.grid.coord[p][k] as f64;
                 if x < c * self.grid.len - tolerance || x > (c + 1.0) * self.grid.len + tolerance {
                     return Err(format!("particle {p} is outside its cell along axis {k}"));
                 }
+            }
+            if self.lists.enabled() && displacement2.sqrt() > 0.5 * self.lists.shell * (1.0 + 1e-9) {
+                return Err(format!("particle {p} left its neighbour-list shell"));
             }
             if self.calendar.time_of(p) != self.predictions[p].key() {
                 return Err(format!("particle {p}: calendar key differs from its prediction"));
             }
             if self.predictions[p].key() < self.now {
                 return Err(format!("particle {p}: event predicted in the past"));
+            }
+        }
+        if self.lists.enabled() {
+            self.check_lists()?;
+        }
+        Ok(())
+    }
+
+    /// The lists hold exactly the pairs whose spheres overlap, symmetrically (brute force).
+    fn check_lists(&self) -> Result<(), String> {
+        let n = self.particles.len();
+        let s = self.mixture.species();
+        for p in 0..n {
+            for &q in self.lists.of(p) {
+                if q as usize == p || !self.lists.of(q as usize).contains(&(p as u32)) {
+                    return Err(format!("particle {p}: neighbour {q} not listed symmetrically"));
+                }
+            }
+            for q in 0..n {
+                if q == p {
+                    continue;
+                }
+                let mut d2 = 0.0;
+                for k in 0..D {
+                    let mut x = self.lists.centre[p][k] - self.lists.centre[q][k];
+                    x -= self.box_len * (x / self.box_len).round();
+                    d2 += x * x;
+                }
+                let cutoff2 = self.lists.cutoff2[self.particles[p].species as usize * s + self.particles[q].species as usize];
+                let listed = self.lists.of(p).contains(&(q as u32));
+                // Pairs at the cutoff to rounding may go either way.
+                if listed != (d2 < cutoff2) && (d2 - cutoff2).abs() > 1e-9 * cutoff2 {
+                    return Err(format!("particles {p} and {q}: listed = {listed} with centre distance² {d2} vs cutoff² {cutoff2}"));
+                }
             }
         }
         Ok(())

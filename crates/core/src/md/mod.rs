@@ -17,9 +17,10 @@ mod calendar;
 pub mod checkpoint;
 pub mod engine;
 mod init;
+mod neighbours;
 pub mod measure;
 
-pub use engine::{auto_cells_per_particle, MdConfig, MdEngine, MdError, Placement, RunOutcome, RANDOM_PLACEMENT_LIMIT};
+pub use engine::{auto_cells_per_particle, auto_neighbour_shell, MdConfig, MdEngine, MdError, Placement, RunOutcome, RANDOM_PLACEMENT_LIMIT};
 pub use measure::{pair_type, HistogramSnapshot, Measurements, PairHistograms, Series};
 
 use crate::mixture::Mixture;

@@ -1,0 +1,119 @@
+//! Neighbour lists with a shell (after Smallenburg, Eur. Phys. J. E 45, 22 (2022)).
+//!
+//! Each particle owns a sphere (disk) of radius `σ/2 + shell/2` around a fixed *centre*, its
+//! position at its last list rebuild, and stays inside it: it rebuilds (new centre = current
+//! position) when its displacement from the centre reaches `shell/2`. Two particles can touch
+//! only if their spheres overlap, `|c_p − c_q| < σ_pq + shell`, and exactly those pairs are
+//! listed — symmetrically, in both lists. Collisions are then predicted against the list only
+//! and the cell grid (holding particles by centre) is used only to rebuild lists: no cell
+//! crossings at all.
+//!
+//! Lists live in one flat array, `capacity` slots per particle; a list that overflows doubles
+//! every list's capacity (rare: capacities settle after the first rebuilds).
+
+use super::engine::NONE;
+
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct NeighbourLists<const D: usize> {
+    /// Shell width (absolute length); the displacement allowed from the centre is half of it.
+    pub shell: f64,
+    /// `(shell/2)²` shrunk by a relative 1e-9, so that rounding never lets a particle leave its
+    /// sphere unnoticed.
+    pub half_shell2: f64,
+    /// `(σ_ij + shell)²`, `s×s` row-major: the pair is listed when the centres are closer.
+    pub cutoff2: Vec<f64>,
+    /// Centre of each particle's sphere, in `[0, L)^d`.
+    pub centre: Vec<[f64; D]>,
+    /// Slots per particle in `entries`.
+    pub capacity: usize,
+    /// `entries[p·capacity .. p·capacity + len[p]]`: the neighbours of `p`.
+    pub entries: Vec<u32>,
+    pub len: Vec<u32>,
+}
+
+impl<const D: usize> NeighbourLists<D> {
+    /// Empty lists for `n` particles with diameters `sigma_ij` (row-major `s×s`).
+    pub fn new(n: usize, shell: f64, sigma: &[f64]) -> Self {
+        let half = 0.5 * shell * (1.0 - 1e-9);
+        NeighbourLists {
+            shell,
+            half_shell2: half * half,
+            cutoff2: sigma.iter().map(|&s| (s + shell) * (s + shell)).collect(),
+            centre: vec![[0.0; D]; n],
+            capacity: 16,
+            entries: vec![NONE; 16 * n],
+            len: vec![0; n],
+        }
+    }
+
+    /// No lists: the engine runs on cell crossings.
+    pub fn none() -> Self {
+        NeighbourLists { shell: 0.0, half_shell2: 0.0, cutoff2: Vec::new(), centre: Vec::new(), capacity: 0, entries: Vec::new(), len: Vec::new() }
+    }
+
+    #[inline(always)]
+    pub fn enabled(&self) -> bool {
+        self.shell > 0.0
+    }
+
+    #[inline(always)]
+    pub fn of(&self, p: usize) -> &[u32] {
+        let start = p * self.capacity;
+        &self.entries[start..start + self.len[p] as usize]
+    }
+
+    /// Appends `q` to `p`'s list.
+    #[inline]
+    pub fn push(&mut self, p: usize, q: u32) {
+        if self.len[p] as usize == self.capacity {
+            self.grow();
+        }
+        self.entries[p * self.capacity + self.len[p] as usize] = q;
+        self.len[p] += 1;
+    }
+
+    /// Removes `q` from `p`'s list (order of the rest: the last entry takes its place).
+    #[inline]
+    pub fn remove(&mut self, p: usize, q: u32) {
+        let start = p * self.capacity;
+        let last = start + self.len[p] as usize - 1;
+        let at = self.entries[start..=last].iter().position(|&x| x == q).expect("neighbour lists are symmetric") + start;
+        self.entries[at] = self.entries[last];
+        self.entries[last] = NONE;
+        self.len[p] -= 1;
+    }
+
+    fn grow(&mut self) {
+        let old = self.capacity;
+        let capacity = 2 * old;
+        let n = self.len.len();
+        let mut entries = vec![NONE; capacity * n];
+        for p in 0..n {
+            entries[p * capacity..p * capacity + old].copy_from_slice(&self.entries[p * old..(p + 1) * old]);
+        }
+        self.entries = entries;
+        self.capacity = capacity;
+    }
+
+    /// Renumbers particles: new index `k` is old particle `order[k]`, `new_of` the inverse.
+    pub fn renumber(&mut self, order: &[u32], new_of: &[u32]) {
+        if !self.enabled() {
+            return;
+        }
+        let cap = self.capacity;
+        let mut entries = vec![NONE; self.entries.len()];
+        let mut len = Vec::with_capacity(order.len());
+        let mut centre = Vec::with_capacity(order.len());
+        for (k, &old) in order.iter().enumerate() {
+            let o = old as usize;
+            for (slot, &q) in entries[k * cap..].iter_mut().zip(self.of(o)) {
+                *slot = new_of[q as usize];
+            }
+            len.push(self.len[o]);
+            centre.push(self.centre[o]);
+        }
+        self.entries = entries;
+        self.len = len;
+        self.centre = centre;
+    }
+}
