@@ -234,6 +234,10 @@ class Simulation:
     cells_per_particle : float
         Upper bound on cells per particle of the cell grid (cells are at least σ_max wide);
         0 chooses max(0.5, 20φ) in 2D and clamp(100φ, 1, 8) in 3D (the fastest measured).
+    neighbour_shell : float, optional
+        Collisions predicted from neighbour lists with this shell (units of σ_max; > 0), or
+        from the cells with cell-crossing events (0). None chooses: lists with shell 0.5 for
+        spheres at φ ≥ 0.32, cells otherwise (the fastest measured).
     """
 
     def __init__(
@@ -251,6 +255,7 @@ class Simulation:
         placement: str = "auto",
         melt_collisions_per_particle: float = 50.0,
         cells_per_particle: float = 0.0,
+        neighbour_shell: Optional[float] = None,
     ):
         if not isinstance(system, System):
             raise TypeError("system: must be a deltamix.System")
@@ -270,6 +275,10 @@ class Simulation:
             rates = enskog_collision_rates(system, np.full(system.species, temperature))
             per_particle = 2.0 * rates.sum() / system.number_density
             sample_interval = sample_every / per_particle
+        if neighbour_shell is None:
+            neighbour_shell = -1.0
+        elif not (math.isfinite(neighbour_shell) and neighbour_shell >= 0):
+            raise ValueError(f"neighbour_shell: must be finite and >= 0 (None: automatic), got {neighbour_shell!r}")
         if isinstance(gr_every, bool) or not isinstance(gr_every, (int, np.integer)) or gr_every < 0:
             raise ValueError(f"gr_every: must be an integer >= 0, got {gr_every!r}")
         arguments = system.core_arguments()
@@ -279,6 +288,7 @@ class Simulation:
             temperature=float(temperature), sample_interval=float(sample_interval), placement=placement,
             melt_collisions_per_particle=float(melt_collisions_per_particle), gr_every=int(gr_every),
             gr_range=float(gr_range), gr_bins=int(gr_bins), cells_per_particle=float(cells_per_particle),
+            neighbour_shell=float(neighbour_shell),
         )
         self._setup(engine, system, wall_seconds=0.0, interrupted=False)
 

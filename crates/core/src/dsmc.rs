@@ -562,7 +562,7 @@ fn difference<const D: usize>(a: &[f64; D], b: &[f64; D]) -> [f64; D] {
 /// Asks the kernel to back a large, not yet touched buffer with huge pages (Linux transparent
 /// huge pages in `madvise` mode): the random accesses of the event loop then miss the TLB far
 /// less for N ≳ 10⁶. Only a hint; nothing else changes.
-fn advise_huge_pages<T>(buffer: &mut [T]) {
+pub(crate) fn advise_huge_pages<T>(buffer: &mut [T]) {
     #[cfg(target_os = "linux")]
     {
         const PAGE: usize = 4096;

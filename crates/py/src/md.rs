@@ -49,7 +49,7 @@ impl MdSimulation {
     #[new]
     #[pyo3(signature = (dim, masses, diameters, fractions, phi, alpha, delta, chi, particles, seed=0, temperature=1.0,
                         sample_interval=1.0, placement="auto", melt_collisions_per_particle=50.0, gr_every=10,
-                        gr_range=3.0, gr_bins=300, cells_per_particle=0.0))]
+                        gr_range=3.0, gr_bins=300, cells_per_particle=0.0, neighbour_shell=-1.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -71,6 +71,7 @@ impl MdSimulation {
         gr_range: f64,
         gr_bins: usize,
         cells_per_particle: f64,
+        neighbour_shell: f64,
     ) -> PyResult<Self> {
         let mixture = Mixture::new(dim, masses, diameters, fractions, phi, alpha, delta, chi)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
@@ -85,6 +86,7 @@ impl MdSimulation {
             gr_range,
             gr_bins,
             cells_per_particle,
+            neighbour_shell,
         };
         let engine = py.detach(|| Md::new(&mixture, config)).map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(MdSimulation { engine })
@@ -188,6 +190,7 @@ impl MdSimulation {
         d.set_item("gr_range", c.gr_range)?;
         d.set_item("gr_bins", c.gr_bins)?;
         d.set_item("cells_per_particle", c.cells_per_particle)?;
+        d.set_item("neighbour_shell", c.neighbour_shell)?;
         Ok(d)
     }
 

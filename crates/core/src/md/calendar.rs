@@ -1,9 +1,19 @@
-//! The event calendar: an indexed 4-ary min-heap holding exactly one entry per particle.
+//! The event calendar: one key per particle, a bucket calendar after Paul (J. Comput. Phys.
+//! 221, 615 (2007)).
 //!
-//! Each particle owns one slot whose key is the time of its earliest predicted event. Keys are
-//! ordered by `(time, particle)`, a total order, so the sequence of events popped is a function
-//! of the keys alone: a calendar rebuilt from saved keys pops in the same order as the original.
-//! `top` is O(1), `update` O(log₄ N); four children share one 64-byte cache line.
+//! Time is cut into buckets of a fixed width; a ring of `nb` buckets covers the near future
+//! and an overflow list everything later. Only the *current* bucket is ordered, in a small
+//! indexed 4-ary min-heap; a key that moves to a later bucket is simply appended to that
+//! bucket's list (O(1), one or two cache lines, instead of a sift through a heap of N entries,
+//! which for large N is a cache miss per level). Entries are tagged with the particle's stamp
+//! at insertion; a later update bumps the stamp, so superseded entries are recognised and
+//! dropped when their bucket is reached. The overflow list is swept once per turn of the ring.
+//!
+//! Keys are ordered by `(time, particle)`, a total order, so the sequence of events popped is a
+//! function of the keys alone (not of the bucket width or of the order of insertions): a
+//! calendar rebuilt from the same keys pops in the same order. Equality compares the keys.
+
+use super::engine::{huge_page_vec, NONE};
 
 /// One heap entry: event time and the particle that owns it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -13,12 +23,49 @@ pub(crate) struct Entry {
     pub owner: u32,
 }
 
-#[derive(Clone, Debug, PartialEq)]
+/// A particle's key, its stamp (bumped whenever it gets a new bucket entry) and its index in
+/// the current bucket's heap (`NONE` when not there).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(16))]
+struct Record {
+    time: f64,
+    stamp: u32,
+    slot: u32,
+}
+
+/// A bucket entry: particle and its stamp when the entry was made. Superseded entries live at
+/// most one turn of the ring (the overflow is swept every turn), far fewer than the 2³²
+/// updates of one particle that would let a stamp wrap onto them.
+#[derive(Clone, Copy, Debug)]
+struct Pending {
+    owner: u32,
+    stamp: u32,
+}
+
+/// Mean keys per bucket width: the width is `WIDTH_EVENTS · (mean key ahead)/N`. Measured
+/// (N = 10⁴ … 10⁶, d = 2 and 3): flat between 1 and 4.
+const WIDTH_EVENTS: f64 = 2.0;
+
+#[derive(Clone, Debug)]
 pub(crate) struct Calendar {
-    /// The heap, `heap[0]` is the earliest event.
-    pub heap: Vec<Entry>,
-    /// `slot[p]`: index in `heap` of particle `p`'s entry.
-    pub slot: Vec<u32>,
+    records: Vec<Record>,
+    /// The current bucket's keys, `heap[0]` the earliest event.
+    heap: Vec<Entry>,
+    ring: Vec<Vec<Pending>>,
+    overflow: Vec<Pending>,
+    /// Entries (live or superseded) in the ring.
+    in_ring: usize,
+    /// Absolute index of the current bucket.
+    current: u64,
+    /// The overflow is swept when `current` reaches this bucket.
+    next_sweep: u64,
+    inv_width: f64,
+}
+
+impl PartialEq for Calendar {
+    fn eq(&self, other: &Self) -> bool {
+        self.records.len() == other.records.len() && self.records.iter().zip(&other.records).all(|(a, b)| a.time == b.time)
+    }
 }
 
 #[inline(always)]
@@ -27,30 +74,71 @@ fn earlier(a: &Entry, b: &Entry) -> bool {
 }
 
 impl Calendar {
-    /// A calendar with particle `p`'s event at `times[p]`.
+    /// A calendar with particle `p`'s event at `times[p]` (times ≥ 0; infinite: no event).
     pub fn new(times: &[f64]) -> Self {
-        let heap = times.iter().enumerate().map(|(p, &time)| Entry { time, owner: p as u32 }).collect();
-        let mut calendar = Calendar { heap, slot: vec![0; times.len()] };
-        calendar.rebuild();
+        let n = times.len();
+        let buckets = n.next_power_of_two().max(64);
+        let mut records = huge_page_vec(n);
+        records.resize(n, Record { time: f64::INFINITY, stamp: 0, slot: NONE });
+        let mut calendar = Calendar {
+            records,
+            heap: Vec::new(),
+            ring: vec![Vec::new(); buckets],
+            overflow: Vec::new(),
+            in_ring: 0,
+            current: 0,
+            next_sweep: 0,
+            inv_width: 1.0,
+        };
+        calendar.reset(times);
         calendar
     }
 
-    /// Restores the heap property from scratch (after keys were shifted together), O(N).
-    pub fn rebuild(&mut self) {
-        let n = self.heap.len();
-        if n > 1 {
-            for node in (0..=(n - 2) / 4).rev() {
-                self.sift_down(node);
+    /// Replaces every key (after a time shift or a renumbering), O(N); the width follows the
+    /// current spread of the keys.
+    pub fn reset(&mut self, times: &[f64]) {
+        debug_assert_eq!(times.len(), self.records.len());
+        let (mut first, mut sum, mut count) = (f64::INFINITY, 0.0, 0usize);
+        for &t in times {
+            if t.is_finite() {
+                first = first.min(t);
+                sum += t;
+                count += 1;
             }
         }
-        for (index, entry) in self.heap.iter().enumerate() {
-            self.slot[entry.owner as usize] = index as u32;
+        let ahead = if count > 0 { sum / count as f64 - first } else { 0.0 };
+        let width = WIDTH_EVENTS * ahead / count.max(1) as f64;
+        self.inv_width = if width > 0.0 && width.is_finite() { 1.0 / width } else { 1.0 };
+        for bucket in &mut self.ring {
+            bucket.clear();
+        }
+        self.overflow.clear();
+        self.heap.clear();
+        self.in_ring = 0;
+        self.current = if count > 0 { self.bucket_of(first) } else { 0 };
+        self.next_sweep = self.current + self.ring.len() as u64;
+        for (p, &time) in times.iter().enumerate() {
+            let record = &mut self.records[p];
+            record.time = f64::INFINITY;
+            record.slot = NONE;
+            self.update(p, time);
         }
     }
 
-    /// The earliest event: `(time, particle)`.
     #[inline(always)]
-    pub fn top(&self) -> (f64, usize) {
+    fn bucket_of(&self, time: f64) -> u64 {
+        // Monotone in time (equal times share a bucket); saturates for huge times.
+        (time * self.inv_width) as u64
+    }
+
+    /// The earliest event: `(time, particle)`; `(∞, 0)` when no particle has one.
+    #[inline]
+    pub fn top(&mut self) -> (f64, usize) {
+        while self.heap.is_empty() {
+            if !self.advance() {
+                return (f64::INFINITY, 0);
+            }
+        }
         let entry = self.heap[0];
         (entry.time, entry.owner as usize)
     }
@@ -58,28 +146,132 @@ impl Calendar {
     /// The key of particle `p`.
     #[inline(always)]
     pub fn time_of(&self, p: usize) -> f64 {
-        self.heap[self.slot[p] as usize].time
+        self.records[p].time
     }
 
-    /// Sets particle `p`'s event time.
+    /// Sets particle `p`'s event time (≥ the current time; infinite: none).
     #[inline]
     pub fn update(&mut self, p: usize, time: f64) {
-        let index = self.slot[p] as usize;
-        let old = self.heap[index].time;
-        self.heap[index].time = time;
-        if time < old {
-            self.sift_up(index);
+        let old = self.records[p];
+        self.records[p].time = time;
+        let bucket = if time.is_finite() { self.bucket_of(time) } else { u64::MAX };
+        if bucket <= self.current {
+            if old.slot != NONE {
+                let index = old.slot as usize;
+                self.heap[index].time = time;
+                if time < old.time {
+                    self.sift_up(index);
+                } else {
+                    self.sift_down(index);
+                }
+            } else {
+                self.records[p].stamp = old.stamp.wrapping_add(1);
+                self.push_heap(p, time);
+            }
+            return;
+        }
+        if old.slot != NONE {
+            self.remove_heap(old.slot as usize);
+        }
+        let stamp = old.stamp.wrapping_add(1);
+        self.records[p].stamp = stamp;
+        let pending = Pending { owner: p as u32, stamp };
+        if bucket == u64::MAX {
+            // No event: not filed anywhere until the next update.
+        } else if bucket < self.current + self.ring.len() as u64 {
+            let index = (bucket as usize) & (self.ring.len() - 1);
+            self.ring[index].push(pending);
+            self.in_ring += 1;
         } else {
-            self.sift_down(index);
+            self.overflow.push(pending);
         }
     }
 
-    /// Subtracts `offset` from every key (time re-basing) and re-establishes the order.
-    pub fn shift(&mut self, offset: f64) {
-        for entry in &mut self.heap {
-            entry.time -= offset;
+    /// Moves to the next bucket holding entries (or jumps to the earliest overflow bucket);
+    /// false when no particle has an event.
+    fn advance(&mut self) -> bool {
+        if self.in_ring == 0 {
+            // Only the overflow can hold live entries: jump to its earliest bucket.
+            let mut earliest = u64::MAX;
+            for pending in &self.overflow {
+                let record = &self.records[pending.owner as usize];
+                if record.stamp == pending.stamp {
+                    earliest = earliest.min(self.bucket_of(record.time));
+                }
+            }
+            if earliest == u64::MAX {
+                self.overflow.clear();
+                return false;
+            }
+            self.current = earliest;
+            self.sweep();
+        } else {
+            self.current += 1;
+            if self.current >= self.next_sweep {
+                self.sweep();
+            }
         }
-        self.rebuild();
+        let index = (self.current as usize) & (self.ring.len() - 1);
+        let mut bucket = std::mem::take(&mut self.ring[index]);
+        self.in_ring -= bucket.len();
+        for pending in &bucket {
+            let p = pending.owner as usize;
+            let record = self.records[p];
+            if record.stamp == pending.stamp && record.slot == NONE {
+                self.push_heap(p, record.time);
+            }
+        }
+        bucket.clear();
+        self.ring[index] = bucket;
+        true
+    }
+
+    /// Files the overflow entries that now fall within the ring (or into the current bucket).
+    fn sweep(&mut self) {
+        let horizon = self.current + self.ring.len() as u64;
+        let mut overflow = std::mem::take(&mut self.overflow);
+        overflow.retain(|pending| {
+            let p = pending.owner as usize;
+            let record = self.records[p];
+            if record.stamp != pending.stamp {
+                return false;
+            }
+            let bucket = self.bucket_of(record.time);
+            if bucket >= horizon {
+                return true;
+            }
+            if bucket <= self.current {
+                self.push_heap(p, record.time);
+            } else {
+                let mask = self.ring.len() - 1;
+                self.ring[(bucket as usize) & mask].push(*pending);
+                self.in_ring += 1;
+            }
+            false
+        });
+        self.overflow = overflow;
+        self.next_sweep = horizon;
+    }
+
+    #[inline]
+    fn push_heap(&mut self, p: usize, time: f64) {
+        let index = self.heap.len();
+        self.heap.push(Entry { time, owner: p as u32 });
+        self.sift_up(index);
+    }
+
+    #[inline]
+    fn remove_heap(&mut self, index: usize) {
+        let owner = self.heap[index].owner as usize;
+        self.records[owner].slot = NONE;
+        let last = self.heap.pop().expect("heap holds the entry");
+        if index < self.heap.len() {
+            self.heap[index] = last;
+            self.records[last.owner as usize].slot = index as u32;
+            self.sift_up(index);
+            let index = self.records[last.owner as usize].slot as usize;
+            self.sift_down(index);
+        }
     }
 
     #[inline]
@@ -92,11 +284,11 @@ impl Calendar {
                 break;
             }
             self.heap[index] = above;
-            self.slot[above.owner as usize] = index as u32;
+            self.records[above.owner as usize].slot = index as u32;
             index = parent;
         }
         self.heap[index] = entry;
-        self.slot[entry.owner as usize] = index as u32;
+        self.records[entry.owner as usize].slot = index as u32;
     }
 
     #[inline]
@@ -120,11 +312,11 @@ impl Calendar {
             }
             let below = self.heap[best];
             self.heap[index] = below;
-            self.slot[below.owner as usize] = index as u32;
+            self.records[below.owner as usize].slot = index as u32;
             index = best;
         }
         self.heap[index] = entry;
-        self.slot[entry.owner as usize] = index as u32;
+        self.records[entry.owner as usize].slot = index as u32;
     }
 }
 
@@ -133,17 +325,17 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
+    /// The calendar pops in `(time, particle)` order under updates that, like the engine's,
+    /// never go before the current time: ties, far keys (overflow), infinite keys, and a reset
+    /// in the middle.
     #[test]
     fn pops_in_key_order_under_random_updates() {
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
         let n = 1000;
         let mut times: Vec<f64> = (0..n).map(|_| rng.random::<f64>()).collect();
         let mut calendar = Calendar::new(&times);
-        for _ in 0..20000 {
-            let p = rng.random_range(0..n);
-            // Integer-valued keys force many ties, which the (time, owner) order must break.
-            times[p] = (rng.random::<f64>() * 50.0).floor();
-            calendar.update(p, times[p]);
+        let mut now = 0.0;
+        for step in 0..200_000 {
             let (time, owner) = calendar.top();
             let (best_owner, best_time) = times
                 .iter()
@@ -151,8 +343,34 @@ mod tests {
                 .min_by(|a, b| a.1.partial_cmp(b.1).unwrap().then(a.0.cmp(&b.0)))
                 .map(|(i, t)| (i, *t))
                 .unwrap();
-            assert_eq!((time, owner), (best_time, best_owner));
-            assert_eq!(calendar.time_of(p), times[p]);
+            assert_eq!((time, owner), (best_time, if best_time.is_finite() { best_owner } else { 0 }), "step {step}");
+            if time.is_finite() {
+                now = time;
+            }
+            // The popped particle and a random other one get new keys at or after now:
+            // often ties (quantised), sometimes far ahead or infinite.
+            for p in [owner, rng.random_range(0..n)] {
+                let u = rng.random::<f64>();
+                times[p] = if u < 0.02 {
+                    f64::INFINITY
+                } else if u < 0.05 {
+                    now + 1000.0 * rng.random::<f64>()
+                } else if u < 0.3 {
+                    now + (rng.random::<f64>() * 8.0).floor() * 0.001
+                } else {
+                    now + rng.random::<f64>()
+                };
+                calendar.update(p, times[p]);
+                assert_eq!(calendar.time_of(p), times[p]);
+            }
+            if step == 100_000 {
+                calendar.reset(&times);
+            }
         }
+        // Everything infinite: no event.
+        for p in 0..n {
+            calendar.update(p, f64::INFINITY);
+        }
+        assert_eq!(calendar.top().0, f64::INFINITY);
     }
 }

@@ -1,12 +1,12 @@
 //! Checkpoints: the complete engine state as bytes (little-endian, versioned), and back.
 //!
 //! Everything that influences the future or what is reported is written: the mixture and
-//! configuration, particles with their clocks and cell links, predictions, counters, the
-//! calendar heap itself, time origin, event/collision counters, the random generator, the
+//! configuration, particles with their clocks and cell links, neighbour lists, predictions,
+//! counters (the calendar is rebuilt from the predictions' keys), time origin, event/collision counters, the random generator, the
 //! accumulators and the whole time series. Restoring gives an engine equal (`==`) to the saved
 //! one, so that continuing it is bit-identical to never having stopped.
 
-use super::calendar::{Calendar, Entry};
+use super::calendar::Calendar;
 use super::engine::{Grid, MdConfig, MdEngine, MdError, Particle, Placement, Prediction};
 use super::measure::{HistogramSnapshot, Measurements, PairHistograms, Series};
 use super::neighbours::NeighbourLists;
@@ -173,11 +173,8 @@ impl<const D: usize> MdEngine<D> {
             }
         }
         // Calendar.
-        for entry in &self.calendar.heap {
-            w.f64(entry.time);
-            w.u32(entry.owner);
-        }
-        w.u32s(&self.calendar.slot);
+        // The calendar is rebuilt from the predictions: its pop order is a function of the
+        // keys alone.
         w.u32s(&self.ids);
         // Neighbour lists (their order decides ties, so they are stored as they are).
         let lists = &self.lists;
@@ -320,11 +317,6 @@ impl<const D: usize> MdEngine<D> {
             }
             coord.push(c);
         }
-        let mut heap = Vec::with_capacity(n);
-        for _ in 0..n {
-            heap.push(Entry { time: r.f64()?, owner: r.u32()? });
-        }
-        let slot = r.u32s()?;
         let ids = r.u32s()?;
         let shell = r.f64()?;
         let sigma: Vec<f64> = (0..s * s).map(|k| mixture.sigma_ij(k / s, k % s)).collect();
@@ -396,14 +388,12 @@ impl<const D: usize> MdEngine<D> {
         let consistent = counters.len() == n
             && head.len() == cells
             && prev.len() == n
-            && slot.len() == n
             && ids.len() == n
             && ids.iter().all(|&id| (id as usize) < n)
             && pair_collisions.len() == s * s
             && all.len() == types * bins
             && approaching.len() == types * bins
             && types == s * (s + 1) / 2
-            && heap.iter().all(|e| (e.owner as usize) < n)
             && coord.iter().all(|c| c.iter().all(|&x| (x as usize) < grid_n));
         if !consistent {
             return Err(MdError("checkpoint: inconsistent sizes (corrupt data)".into()));
@@ -414,6 +404,7 @@ impl<const D: usize> MdEngine<D> {
                 sigma * sigma
             })
             .collect();
+        let calendar = Calendar::new(&predictions.iter().map(|e| e.key()).collect::<Vec<f64>>());
         Ok(MdEngine {
             mixture,
             config,
@@ -424,7 +415,7 @@ impl<const D: usize> MdEngine<D> {
             counters,
             predictions,
             grid: Grid { n: grid_n, len: grid_len, head, prev, coord },
-            calendar: Calendar { heap, slot },
+            calendar,
             now,
             origin,
             events,

@@ -352,6 +352,14 @@ pub struct MdEngine<const D: usize> {
 
 
 
+/// An empty vector with room for `n` items, backed by huge pages when large (the event loop's
+/// random accesses then miss the TLB far less once the state outgrows the caches).
+pub(crate) fn huge_page_vec<T>(n: usize) -> Vec<T> {
+    let mut vec = Vec::with_capacity(n);
+    crate::dsmc::advise_huge_pages(vec.spare_capacity_mut());
+    vec
+}
+
 /// Squared cosine between `r` and `v` at contact below which a contact is a rounding-level graze
 /// and not a collision (the overlap it allows is ~1e-24 σ).
 const GRAZING: f64 = 1e-24;
@@ -415,7 +423,7 @@ impl<const D: usize> MdEngine<D> {
             counters: vec![0; n],
             predictions: vec![Prediction::EMPTY; n],
             grid,
-            calendar: Calendar { heap: Vec::new(), slot: Vec::new() },
+            calendar: Calendar::new(&[]),
             now: 0.0,
             origin: 0.0,
             events: 0,
@@ -910,7 +918,6 @@ impl<const D: usize> MdEngine<D> {
             prediction.collision_time -= now;
             prediction.crossing_time -= now;
         }
-        self.calendar.shift(now);
         self.measurements.shift_time(now);
         self.origin += now;
         self.now = 0.0;
@@ -937,13 +944,12 @@ impl<const D: usize> MdEngine<D> {
         }
         self.lists.renumber(&order, &new_of);
         let map = |q: u32| if q == NONE { NONE } else { new_of[q as usize] };
-        let mut particles = Vec::with_capacity(n);
-        let mut prev = Vec::with_capacity(n);
-        let mut coord = Vec::with_capacity(n);
-        let mut counters = Vec::with_capacity(n);
-        let mut predictions = Vec::with_capacity(n);
-        let mut ids = Vec::with_capacity(n);
-        let mut slot = Vec::with_capacity(n);
+        let mut particles = huge_page_vec(n);
+        let mut prev = huge_page_vec(n);
+        let mut coord = huge_page_vec(n);
+        let mut counters = huge_page_vec(n);
+        let mut predictions = huge_page_vec(n);
+        let mut ids = huge_page_vec(n);
         for &old in &order {
             let o = old as usize;
             let mut particle = self.particles[o];
@@ -956,13 +962,9 @@ impl<const D: usize> MdEngine<D> {
             prediction.partner = map(prediction.partner);
             predictions.push(prediction);
             ids.push(self.ids[o]);
-            slot.push(self.calendar.slot[o]);
         }
         for head in &mut self.grid.head {
             *head = map(*head);
-        }
-        for entry in &mut self.calendar.heap {
-            entry.owner = new_of[entry.owner as usize];
         }
         self.particles = particles;
         self.grid.prev = prev;
@@ -970,9 +972,10 @@ impl<const D: usize> MdEngine<D> {
         self.counters = counters;
         self.predictions = predictions;
         self.ids = ids;
-        self.calendar.slot = slot;
-        // Equal keys are ordered by owner: re-establish the heap order under the new numbering.
-        self.calendar.rebuild();
+        // Equal keys are ordered by owner: the calendar is rebuilt under the new numbering (and
+        // after a re-basing, from the shifted keys).
+        let keys: Vec<f64> = self.predictions.iter().map(|e| e.key()).collect();
+        self.calendar.reset(&keys);
     }
 
     /// Runs until `max_collisions` more collisions have happened, or the absolute time reaches

@@ -11,7 +11,7 @@
 //! Lists live in one flat array, `capacity` slots per particle; a list that overflows doubles
 //! every list's capacity (rare: capacities settle after the first rebuilds).
 
-use super::engine::NONE;
+use super::engine::{huge_page_vec, NONE};
 
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct NeighbourLists<const D: usize> {
@@ -101,9 +101,10 @@ impl<const D: usize> NeighbourLists<D> {
             return;
         }
         let cap = self.capacity;
-        let mut entries = vec![NONE; self.entries.len()];
-        let mut len = Vec::with_capacity(order.len());
-        let mut centre = Vec::with_capacity(order.len());
+        let mut entries = huge_page_vec(self.entries.len());
+        entries.resize(self.entries.len(), NONE);
+        let mut len = huge_page_vec(order.len());
+        let mut centre = huge_page_vec(order.len());
         for (k, &old) in order.iter().enumerate() {
             let o = old as usize;
             for (slot, &q) in entries[k * cap..].iter_mut().zip(self.of(o)) {
