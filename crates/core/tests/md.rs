@@ -400,3 +400,20 @@ fn validation_hundred_million_collisions_at_phi_half_never_overlap() {
     md.check_invariants().unwrap();
 }
 
+
+/// The same check for dense spheres, which run on neighbour lists by default: 10^8 collisions
+/// of Δ-model spheres at φ = 0.45, no pair closer than σ(1 − 10⁻⁹), lists complete.
+#[test]
+#[ignore]
+fn validation_hundred_million_collisions_of_dense_spheres_on_neighbour_lists_never_overlap() {
+    let m = mixture(3, 0.45, &[1.0, 1.0], &[1.0, 1.0], 0.7, 0.5);
+    let mut c = config(10_000, 98);
+    c.sample_interval = 1.0;
+    c.gr_every = 0;
+    c.neighbour_shell = 0.5;
+    let mut md = Md::new(&m, c).unwrap();
+    md.run(100_000_000, f64::INFINITY, u64::MAX);
+    let (ratio, i, j) = md.min_distance_ratio();
+    assert!(ratio >= 1.0 - 1e-9, "particles {i} and {j}: |r|/σ = {ratio}");
+    md.check_invariants().unwrap();
+}
