@@ -10,7 +10,11 @@ Anchors (the issue): elastic monodisperse spheres, N = 10⁴, on a 2-core machin
 the fastest public EDMD reaches 0.48–0.54 M/s at φ = 0.1, 0.42–0.48 M/s at φ = 0.3 and
 0.68–0.8 M/s at φ = 0.45; target ≥ 1 M/s for disks at φ = 0.3, N = 10⁴.
 
-Usage: python bench/bench_md.py [--quick] [--dims 2 3] [--sizes 1000 10000 ...]
+Collision partners come from neighbour lists (spheres from φ = 0.32) or from the cells with
+cell-crossing events (everything else), as chosen automatically; `--neighbour-shell S` forces
+lists of shell S (units of σ), `--neighbour-shell 0` forces cells.
+
+Usage: python bench/bench_md.py [--quick] [--dims 2 3] [--sizes 1000 10000 ...] [--neighbour-shell S]
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ from deltamix.md import _default_temperature
 ANCHORS_3D = {0.1: (0.48, 0.54), 0.3: (0.42, 0.48), 0.45: (0.68, 0.80)}
 
 
-def measure(dim: int, phi: float, n: int, model: str) -> dict:
+def measure(dim: int, phi: float, n: int, model: str, neighbour_shell: float = -1.0) -> dict:
     alpha, delta = (1.0, 0.0) if model == "elastic" else (0.9, 1.0)
     system = System([1.0], [1.0], [1.0], dim=dim, phi=phi, alpha=alpha, delta=delta)
     args = system.core_arguments()
@@ -35,7 +39,7 @@ def measure(dim: int, phi: float, n: int, model: str) -> dict:
     engine = MdSimulation(
         args["dim"], args["masses"], args["diameters"], args["fractions"], args["phi"], args["alpha"], args["delta"],
         args["chi"], n, seed=1, temperature=_default_temperature(system), sample_interval=1e300,
-        melt_collisions_per_particle=2.0, gr_every=0,
+        melt_collisions_per_particle=2.0, gr_every=0, neighbour_shell=neighbour_shell,
     )
     setup = time.process_time() - start
     engine.run(collisions=2 * n)
@@ -56,6 +60,8 @@ def main() -> None:
     parser.add_argument("--dims", type=int, nargs="+", default=[2, 3])
     parser.add_argument("--sizes", type=int, nargs="+")
     parser.add_argument("--models", nargs="+", default=["elastic", "delta"], choices=["elastic", "delta"])
+    parser.add_argument("--neighbour-shell", type=float, default=-1.0,
+                        help="neighbour-list shell in units of sigma (0: cells; default: automatic)")
     options = parser.parse_args()
     sizes = options.sizes or ([1000, 10_000] if options.quick else [1000, 10_000, 100_000, 1_000_000])
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
@@ -70,7 +76,7 @@ def main() -> None:
             for model in options.models:
                 cells = []
                 for n in sizes:
-                    result = measure(dim, phi, n, model)
+                    result = measure(dim, phi, n, model, options.neighbour_shell)
                     rows[(dim, phi, model, n)] = result
                     cells.append(f"{result['rate'] / 1e6:8.3f} [{result['events_per_collision']:4.2f}]")
                 print(f"{dim:>2} {phi:>6g} {model:>8} " + " ".join(f"{c:>16}" for c in cells), flush=True)

@@ -318,6 +318,17 @@ def test_validation_elastic_spheres_carnahan_starling_within_one_percent():
 
 
 @pytest.mark.validation
+def test_validation_elastic_spheres_on_neighbour_lists_carnahan_starling_within_one_percent():
+    # Spheres at φ = 0.3 run on cells by default: the same check with neighbour lists forced.
+    phi = 0.3
+    result = md.run(monodisperse(3, phi), 10_000, 1000, seed=14, neighbour_shell=0.5)
+    a = result.averages()
+    assert abs(a["compressibility_factor"] / carnahan_starling(phi) - 1) < 0.01
+    assert a["compressibility_factor_err"] < 0.002 * carnahan_starling(phi)
+    assert within(a["kurtosis"][0], a["kurtosis_err"][0], 0.0)
+
+
+@pytest.mark.validation
 def test_validation_elastic_binary_mass_ratio_ten_equipartition():
     system = System([10.0, 1.0], [1.0, 1.0], [0.5, 0.5], dim=2, phi=0.2)
     result = md.run(system, 10_000, 1000, seed=13, temperature=1.0)

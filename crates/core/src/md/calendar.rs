@@ -42,9 +42,12 @@ struct Pending {
     stamp: u32,
 }
 
-/// Mean keys per bucket width: the width is `WIDTH_EVENTS · (mean key ahead)/N`. Measured
-/// (N = 10⁴ … 10⁶, d = 2 and 3): flat between 1 and 4.
-const WIDTH_EVENTS: f64 = 2.0;
+/// Mean keys per bucket width: the width is `WIDTH_EVENTS · (mean key ahead)/N`, and the ring
+/// has `2^⌈log₂ N⌉/8` buckets, so it spans about twice the mean key ahead. Measured (2D φ = 0.3
+/// and 3D φ = 0.45, N = 10⁴ … 10⁶) against one bucket per particle and 2 keys per width: fewer,
+/// fuller buckets keep the ring in cache at N = 10⁵ (+30% there, equal elsewhere).
+const WIDTH_EVENTS: f64 = 16.0;
+const PARTICLES_PER_BUCKET: usize = 8;
 
 #[derive(Clone, Debug)]
 pub(crate) struct Calendar {
@@ -77,7 +80,7 @@ impl Calendar {
     /// A calendar with particle `p`'s event at `times[p]` (times ≥ 0; infinite: no event).
     pub fn new(times: &[f64]) -> Self {
         let n = times.len();
-        let buckets = n.next_power_of_two().max(64);
+        let buckets = (n.next_power_of_two() / PARTICLES_PER_BUCKET).max(64);
         let mut records = huge_page_vec(n);
         records.resize(n, Record { time: f64::INFINITY, stamp: 0, slot: NONE });
         let mut calendar = Calendar {

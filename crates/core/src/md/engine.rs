@@ -1,11 +1,14 @@
 //! The event-driven engine: particles, cell grid, event prediction and processing.
 //!
-//! Scheme (one event per particle, after Smallenburg, Eur. Phys. J. E 45, 22 (2022), with a
-//! cell list instead of neighbour lists so that dilute systems cost no more than dense ones):
+//! Scheme (one event per particle, after Smallenburg, Eur. Phys. J. E 45, 22 (2022)):
 //!
-//! * Every particle stores the earliest collision it found among the particles of its `3^d`
-//!   neighbour cells (partner, time, the partner's collision counter at prediction time) and
-//!   the time at which it leaves its cell. Its calendar key is the earlier of the two.
+//! * Every particle stores the earliest collision it found among its candidates (partner,
+//!   time, the partner's collision counter at prediction time) and the time of its next
+//!   bookkeeping event. Its calendar key is the earlier of the two. The candidates are either
+//!   the particles of its `3^d` neighbour cells, the bookkeeping event being the crossing into
+//!   the next cell (cheapest for disks and dilute spheres), or its neighbour list, the event
+//!   being the list rebuild when it reaches the edge of its shell (dense spheres; see
+//!   [`super::neighbours`]).
 //! * Clocks are lazy: a particle's position is stored at its own time `t_p` and brought up to
 //!   date only when it takes part in an event.
 //! * A collision event whose partner's counter has changed since the prediction is stale: the

@@ -8,6 +8,11 @@
 //! and the cell grid (holding particles by centre) is used only to rebuild lists: no cell
 //! crossings at all.
 //!
+//! Validity: a pair that becomes listed is scanned by the particle that rebuilt, with both
+//! current trajectories; a pair that stops being listed cannot touch before one of the two
+//! rebuilds again (their spheres no longer overlap), and a rebuild changes no trajectory, so
+//! no counter moves and every stored prediction stays valid.
+//!
 //! Lists live in one flat array, `capacity` slots per particle; a list that overflows doubles
 //! every list's capacity (rare: capacities settle after the first rebuilds).
 
