@@ -1,19 +1,21 @@
 //! Checkpoints: the complete engine state as bytes (little-endian, versioned), and back.
 //!
 //! Everything that influences the future or what is reported is written: the mixture and
-//! configuration, particles with their clocks and cell links, predictions, counters, the
-//! calendar heap itself, time origin, event/collision counters, the random generator, the
+//! configuration, particles with their clocks and cell links, neighbour lists, predictions,
+//! counters (the calendar is rebuilt from the predictions' keys), time origin, event/collision counters, the random generator, the
 //! accumulators and the whole time series. Restoring gives an engine equal (`==`) to the saved
 //! one, so that continuing it is bit-identical to never having stopped.
 
-use super::calendar::{Calendar, Entry};
+use super::calendar::Calendar;
 use super::engine::{Grid, MdConfig, MdEngine, MdError, Particle, Placement, Prediction};
 use super::measure::{HistogramSnapshot, Measurements, PairHistograms, Series};
+use super::neighbours::NeighbourLists;
 use crate::mixture::Mixture;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-const MAGIC: &[u8; 8] = b"DMXMD\x00\x00\x01";
+/// Format version 2: neighbour lists (shell, centres, lists) after the particle ids.
+const MAGIC: &[u8; 8] = b"DMXMD\x00\x00\x02";
 
 #[derive(Default)]
 pub(crate) struct Writer {
@@ -131,6 +133,7 @@ impl<const D: usize> MdEngine<D> {
         w.f64(c.gr_range);
         w.u64(c.gr_bins as u64);
         w.f64(c.cells_per_particle);
+        w.f64(c.neighbour_shell);
         // Rules in force (elastic while melting, the system's afterwards): stored as (α, Δ).
         w.u64(self.rules.len() as u64);
         for rule in &self.rules {
@@ -170,12 +173,23 @@ impl<const D: usize> MdEngine<D> {
             }
         }
         // Calendar.
-        for entry in &self.calendar.heap {
-            w.f64(entry.time);
-            w.u32(entry.owner);
-        }
-        w.u32s(&self.calendar.slot);
+        // The calendar is rebuilt from the predictions: its pop order is a function of the
+        // keys alone.
         w.u32s(&self.ids);
+        // Neighbour lists (their order decides ties, so they are stored as they are).
+        let lists = &self.lists;
+        w.f64(lists.shell);
+        if lists.enabled() {
+            w.u64(lists.capacity as u64);
+            w.u64(lists.centre.len() as u64);
+            for centre in &lists.centre {
+                for k in 0..D {
+                    w.f64(centre[k]);
+                }
+            }
+            w.u32s(&lists.len);
+            w.u32s(&lists.entries);
+        }
         // Clocks and counters.
         w.f64(self.now);
         w.f64(self.origin);
@@ -246,6 +260,7 @@ impl<const D: usize> MdEngine<D> {
             gr_range: r.f64()?,
             gr_bins: r.u64()? as usize,
             cells_per_particle: r.f64()?,
+            neighbour_shell: r.f64()?,
         };
         let n_rules = r.u64()? as usize;
         if n_rules != s * s {
@@ -302,12 +317,36 @@ impl<const D: usize> MdEngine<D> {
             }
             coord.push(c);
         }
-        let mut heap = Vec::with_capacity(n);
-        for _ in 0..n {
-            heap.push(Entry { time: r.f64()?, owner: r.u32()? });
-        }
-        let slot = r.u32s()?;
         let ids = r.u32s()?;
+        let shell = r.f64()?;
+        let sigma: Vec<f64> = (0..s * s).map(|k| mixture.sigma_ij(k / s, k % s)).collect();
+        let lists = if shell > 0.0 {
+            let mut lists = NeighbourLists::<D>::new(0, shell, &sigma);
+            lists.capacity = r.u64()? as usize;
+            let count = r.len(8 * D)?;
+            if count != n {
+                return Err(MdError("checkpoint: inconsistent sizes (corrupt data)".into()));
+            }
+            for _ in 0..n {
+                let mut c = [0.0; D];
+                for x in c.iter_mut() {
+                    *x = r.f64()?;
+                }
+                lists.centre.push(c);
+            }
+            lists.len = r.u32s()?;
+            lists.entries = r.u32s()?;
+            let consistent = lists.len.len() == n
+                && lists.entries.len() == n.saturating_mul(lists.capacity)
+                && lists.len.iter().all(|&l| l as usize <= lists.capacity)
+                && (0..n).all(|p| lists.of(p).iter().all(|&q| (q as usize) < n));
+            if !consistent {
+                return Err(MdError("checkpoint: inconsistent neighbour lists (corrupt data)".into()));
+            }
+            lists
+        } else {
+            NeighbourLists::none()
+        };
         let now = r.f64()?;
         let origin = r.f64()?;
         let events = r.u64()?;
@@ -349,14 +388,12 @@ impl<const D: usize> MdEngine<D> {
         let consistent = counters.len() == n
             && head.len() == cells
             && prev.len() == n
-            && slot.len() == n
             && ids.len() == n
             && ids.iter().all(|&id| (id as usize) < n)
             && pair_collisions.len() == s * s
             && all.len() == types * bins
             && approaching.len() == types * bins
             && types == s * (s + 1) / 2
-            && heap.iter().all(|e| (e.owner as usize) < n)
             && coord.iter().all(|c| c.iter().all(|&x| (x as usize) < grid_n));
         if !consistent {
             return Err(MdError("checkpoint: inconsistent sizes (corrupt data)".into()));
@@ -367,6 +404,7 @@ impl<const D: usize> MdEngine<D> {
                 sigma * sigma
             })
             .collect();
+        let calendar = Calendar::new(&predictions.iter().map(|e| e.key()).collect::<Vec<f64>>());
         Ok(MdEngine {
             mixture,
             config,
@@ -377,7 +415,7 @@ impl<const D: usize> MdEngine<D> {
             counters,
             predictions,
             grid: Grid { n: grid_n, len: grid_len, head, prev, coord },
-            calendar: Calendar { heap, slot },
+            calendar,
             now,
             origin,
             events,
@@ -397,6 +435,8 @@ impl<const D: usize> MdEngine<D> {
                 histograms: PairHistograms { range, bins, types, samples, all, approaching, snapshots, stride },
             },
             ids,
+            lists,
+            scratch: Vec::new(),
         })
     }
 }
