@@ -17,3 +17,4 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if "validation" in item.keywords:
             item.add_marker(skip)
+

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
+from cli_helpers import interrupt_when_running
 from deltamix import dsmc, theory
 from deltamix._core import Dsmc
 from deltamix.system import System
@@ -306,18 +307,12 @@ def test_cli_refuses_a_lopsided_mixture_for_too_few_particles(tmp_path):
 
 
 def test_cli_reports_what_was_done_when_interrupted(tmp_path):
-    import signal
-    import time
-
     path = tmp_path / "case.toml"
     case_one(0.5, 2.0, 0.8).save(path)
-    process = subprocess.Popen([sys.executable, "-m", "deltamix.cli", "dsmc", str(path), "--particles", "100000",
-                                "--collisions-per-particle", "100000", "--json"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
-    process.send_signal(signal.SIGINT)
-    out, err = process.communicate(timeout=60)
-    assert process.returncode == 130, err
+    returncode, out, err = interrupt_when_running(
+        [sys.executable, "-m", "deltamix.cli", "dsmc", str(path), "--particles", "100000",
+         "--collisions-per-particle", "100000", "--json"], "dsmc")
+    assert returncode == 130, err
     data = json.loads(out)
     assert data["interrupted"] is True and 0 < data["collisions"] < 5_000_000_000
     assert "interrupted after" in err

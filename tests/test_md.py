@@ -8,14 +8,13 @@ deltamix.analysis); the long validations are marked and run with --run-validatio
 import json
 import math
 import os
-import signal
 import subprocess
 import sys
-import time
 
 import numpy as np
 import pytest
 
+from cli_helpers import interrupt_when_running
 from deltamix import System, md, theory
 
 
@@ -277,15 +276,10 @@ def test_cli_md_ctrl_c_writes_the_checkpoint_and_reports(tmp_path):
     toml = tmp_path / "system.toml"
     case_three(0.1).save(toml)
     checkpoint = tmp_path / "c.ckpt"
-    process = subprocess.Popen(
+    returncode, stdout, stderr = interrupt_when_running(
         [sys.executable, "-m", "deltamix.cli", "md", str(toml), "--particles", "2000", "--collisions-per-particle",
-         "1000000", "--json", "--checkpoint", str(checkpoint)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )
-    time.sleep(3.0)
-    process.send_signal(signal.SIGINT)
-    stdout, stderr = process.communicate(timeout=60)
-    assert process.returncode == 130, stderr
+         "1000000", "--json", "--checkpoint", str(checkpoint)], "md")
+    assert returncode == 130, stderr
     data = json.loads(stdout)
     assert data["interrupted"] is True and 0 < data["collisions"] < 10**9
     assert "interrupted after" in stderr and str(checkpoint) in stderr

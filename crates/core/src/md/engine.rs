@@ -359,7 +359,7 @@ pub struct MdEngine<const D: usize> {
 /// random accesses then miss the TLB far less once the state outgrows the caches).
 pub(crate) fn huge_page_vec<T>(n: usize) -> Vec<T> {
     let mut vec = Vec::with_capacity(n);
-    crate::dsmc::advise_huge_pages(vec.spare_capacity_mut());
+    crate::memory::advise_huge_pages(vec.spare_capacity_mut());
     vec
 }
 
