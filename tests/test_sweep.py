@@ -393,10 +393,12 @@ def _kill_first_worker_in_flight(store, pids, killed, deadline=60.0, in_run=0.3)
 
 
 def slow_specs(count):
-    """Real simulation runs of about two seconds each on this machine (DSMC if it is there, else
-    MD of the Case I mixture at φ = 0.1), and the pair collisions a complete run does."""
+    """Real simulation runs of one to a few seconds each (DSMC if it is there — 4·10⁷ collisions,
+    ≈ 2 s at the engine's 2·10⁷ collisions/s —, else MD of the Case I mixture at φ = 0.1), long
+    enough that a worker killed 0.3 s into one is surely still running it, and the pair
+    collisions a complete run does."""
     if HAVE_DSMC:
-        parameters = {"particles": 20000, "collisions_per_particle": 400}
+        parameters = {"particles": 20000, "collisions_per_particle": 4000}
         specs = [RunSpec(case_one(0.7), "dsmc", parameters, seed=seed) for seed in range(count)]
     else:
         parameters = {"particles": 1000, "collisions_per_particle": 300}
