@@ -90,3 +90,18 @@ def test_report_sets_both_sonine_orders_beside_the_maxwellian_theory(figure_four
     assert maxwellian_rows > 0
     assert report.count("| First-Sonine theory vs ") == maxwellian_rows
     assert report.count("| Second-Sonine theory vs ") == maxwellian_rows
+
+
+def test_cli_ctrl_c_keeps_the_stored_runs_and_says_how_to_resume(tmp_path):
+    import sys
+
+    from cli_helpers import interrupt_when_running
+
+    out = tmp_path / "results"
+    returncode, _, stderr = interrupt_when_running(
+        [sys.executable, "-m", "deltamix", "reproduce", "--quick", "--figure", "1", "--out", str(out)], "sweep")
+    assert returncode == 130, stderr
+    assert "the same command resumes from the stored runs" in stderr
+    from deltamix.store import ResultsStore
+
+    assert len(list(ResultsStore(out / "runs").keys())) >= 1, "the runs done before the Ctrl-C were not kept"

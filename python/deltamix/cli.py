@@ -24,6 +24,7 @@ from .system import System, SystemError
 
 EXIT_BAD_INPUT = 2
 EXIT_NO_RESULT = 1
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports a Ctrl-C
 
 
 class UsageError(Exception):
@@ -279,7 +280,7 @@ def command_md(args) -> int:
             f"deltamix md: interrupted after {result.collisions} collisions "
             f"({result.parameters['collisions_per_particle']:.6g} per particle){where}\n"
         )
-        return 130
+        return EXIT_INTERRUPTED
     return 0
 
 
@@ -333,6 +334,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return EXIT_NO_RESULT
     except BrokenPipeError:  # pragma: no cover - e.g. `deltamix theory ... | head`
         return 0
+    except KeyboardInterrupt as interrupted:
+        # The run loops report their own interruption; what reaches here is a Ctrl-C outside them
+        # (start-up, or a sweep, whose report says what is kept for the resume).
+        report = getattr(interrupted, "report", None)
+        if report is not None:
+            sys.stderr.write(f"deltamix {args.command}: interrupted after {len(report.stored)} new runs "
+                             f"({len(report.not_run)} not run); the same command resumes from the stored runs\n")
+        else:
+            sys.stderr.write(f"deltamix {args.command}: interrupted before the run started; nothing written\n")
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover
