@@ -489,6 +489,7 @@ class LocalProcessExecutor(concurrent.futures.Executor):
             return
         # Before 3.14 the pool has no public way to stop a running call: kill its processes
         # (taken before shutdown, which forgets them).
+        _ignore_cancelled_future_race()
         processes = list((getattr(self._pool, "_processes", None) or {}).values())
         self._pool.shutdown(wait=False, cancel_futures=True)
         for process in processes:
@@ -497,6 +498,28 @@ class LocalProcessExecutor(concurrent.futures.Executor):
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
         self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
+
+
+def _ignore_cancelled_future_race() -> None:
+    """Before Python 3.12 the pool's management thread, finding its workers killed, sets an
+    exception on every pending future and raises InvalidStateError on those already cancelled
+    (fixed upstream in 3.12 by ignoring exactly that error): drop that one error from that one
+    thread instead of printing its traceback after the sweep's own report."""
+    import threading
+
+    if sys.version_info >= (3, 12) or getattr(threading.excepthook, "_deltamix", False):
+        return
+    previous = threading.excepthook
+    manager = getattr(concurrent.futures.process, "_ExecutorManagerThread", None)
+
+    def hook(args):
+        if (manager is not None and isinstance(args.thread, manager)
+                and isinstance(args.exc_value, concurrent.futures.InvalidStateError)):
+            return
+        previous(args)
+
+    hook._deltamix = True
+    threading.excepthook = hook
 
 
 class DaskExecutor(concurrent.futures.Executor):
