@@ -489,7 +489,7 @@ def plot_distributions(runs: Sequence[tuple], directory: Path) -> List[Path]:
             keep = histogram.counts > 0
             x = histogram.centers[keep]
             density, reference = histogram.density[keep], histogram.maxwellian[keep]
-            corrected = 1.0 + predicted[species] * sonine.sonine_polynomial(system.dim, c * c)
+            corrected = sonine.sonine_distribution_factor(system.dim, c * c, predicted[species])
             label = f"species {species + 1}: DSMC κ={measured[species]:.3f}"
             axes[0, column].semilogy(x, density, ".", color=color, ms=3, label=label)
             axes[0, column].semilogy(c, maxwellian * corrected, "--", color=color, lw=1,

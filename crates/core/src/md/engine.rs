@@ -357,6 +357,18 @@ pub struct MdEngine<const D: usize> {
 
 /// An empty vector with room for `n` items, backed by huge pages when large (the event loop's
 /// random accesses then miss the TLB far less once the state outgrows the caches).
+/// The periodic image of a coordinate difference `x` nearest to 0 (for |x| < 3L/2).
+#[inline(always)]
+fn minimum_image(x: f64, box_len: f64) -> f64 {
+    if x > 0.5 * box_len {
+        x - box_len
+    } else if x < -0.5 * box_len {
+        x + box_len
+    } else {
+        x
+    }
+}
+
 pub(crate) fn huge_page_vec<T>(n: usize) -> Vec<T> {
     let mut vec = Vec::with_capacity(n);
     crate::memory::advise_huge_pages(vec.spare_capacity_mut());
@@ -681,7 +693,6 @@ impl<const D: usize> MdEngine<D> {
         let me = self.particles[p];
         let s = self.mixture.species();
         let row = me.species as usize * s;
-        let half_box = 0.5 * self.box_len;
         let (mut best, mut partner) = (f64::INFINITY, NONE);
         for &q in self.lists.of(p) {
             let other = &self.particles[q as usize];
@@ -689,13 +700,7 @@ impl<const D: usize> MdEngine<D> {
             let mut r = [0.0; D];
             let mut v = [0.0; D];
             for k in 0..D {
-                let mut x = me.pos[k] - (other.pos[k] + other.vel[k] * dt);
-                if x > half_box {
-                    x -= self.box_len;
-                } else if x < -half_box {
-                    x += self.box_len;
-                }
-                r[k] = x;
+                r[k] = minimum_image(me.pos[k] - (other.pos[k] + other.vel[k] * dt), self.box_len);
                 v[k] = me.vel[k] - other.vel[k];
             }
             Self::pair_test(&r, &v, self.sigma2[row + other.species as usize], q, &mut best, &mut partner);
@@ -836,13 +841,8 @@ impl<const D: usize> MdEngine<D> {
         let mut r = [0.0; D];
         let mut r2 = 0.0;
         for k in 0..D {
-            let mut x = pa.pos[k] - pb.pos[k];
             // Minimum image (|x| < 3L/2 always: both particles are in the box up to rounding).
-            if x > 0.5 * self.box_len {
-                x -= self.box_len;
-            } else if x < -0.5 * self.box_len {
-                x += self.box_len;
-            }
+            let x = minimum_image(pa.pos[k] - pb.pos[k], self.box_len);
             r[k] = x;
             r2 += x * x;
         }
