@@ -41,11 +41,12 @@ fn main() {
     let dt = cpu_seconds() - cpu;
     let (ratio, _, _) = md.min_distance_ratio();
     println!(
-        "d={dim} phi={phi} N={n}: init {init:.2}s, {:.3} M coll/s, events/coll {:.2}, dE/E {:.2e}, min r/sigma {:.12}, invariants {:?}",
+        "d={dim} phi={phi} N={n}: init {init:.2}s, {:.3} M coll/s, events/coll {:.2}, dE/E {:.2e}, min r/sigma {:.12}, invariants {}",
         out.collisions as f64 / dt / 1e6,
         out.events as f64 / out.collisions as f64,
         (md.kinetic_energy() - e0) / e0,
         ratio,
-        md.check_invariants()
+        // The invariant check compares neighbour lists with all pairs: O(N²).
+        if n <= 20_000 { format!("{:?}", md.check_invariants()) } else { "not checked (N > 20000)".to_string() }
     );
 }

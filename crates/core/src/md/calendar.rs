@@ -63,6 +63,9 @@ pub(crate) struct Calendar {
     /// The overflow is swept when `current` reaches this bucket.
     next_sweep: u64,
     inv_width: f64,
+    /// Bumped whenever a bucket is moved into the heap (the engine then prefetches the
+    /// particles of the buckets after it).
+    pub(crate) loads: u64,
 }
 
 impl PartialEq for Calendar {
@@ -92,6 +95,7 @@ impl Calendar {
             current: 0,
             next_sweep: 0,
             inv_width: 1.0,
+            loads: 0,
         };
         calendar.reset(times);
         calendar
@@ -144,6 +148,20 @@ impl Calendar {
         }
         let entry = self.heap[0];
         (entry.time, entry.owner as usize)
+    }
+
+    /// The particles filed in the bucket `ahead` buckets after the current one (some
+    /// superseded): the events after the current bucket's, for prefetching.
+    #[inline(always)]
+    pub fn owners_ahead(&self, ahead: u64) -> impl Iterator<Item = usize> + '_ {
+        let index = ((self.current + ahead) as usize) & (self.ring.len() - 1);
+        self.ring[index].iter().map(|pending| pending.owner as usize)
+    }
+
+    /// Asks for the line an update of `p`'s key reads first.
+    #[inline(always)]
+    pub fn prefetch_record(&self, p: usize) {
+        crate::memory::prefetch(&self.records[p]);
     }
 
     /// The key of particle `p`.
@@ -226,6 +244,7 @@ impl Calendar {
         }
         bucket.clear();
         self.ring[index] = bucket;
+        self.loads += 1;
         true
     }
 

@@ -27,6 +27,7 @@ use super::calendar::Calendar;
 use super::measure::{Measurements, SampleInput};
 use super::neighbours::NeighbourLists;
 use crate::collision::PairRule;
+use crate::memory::prefetch;
 use crate::mixture::Mixture;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::fmt;
@@ -297,6 +298,29 @@ impl<const D: usize> Grid<D> {
                 k += 1;
                 if k == D {
                     return;
+                }
+            }
+        }
+    }
+
+    /// Calls `visit(cell)` for the first cell of every row (along axis 0) of the `3^d`
+    /// neighbourhood, for prefetching the heads (a row's three heads are adjacent).
+    #[inline(always)]
+    pub fn for_each_row_start(&self, coord: &[u32; D], mut visit: impl FnMut(usize)) {
+        let n = self.n;
+        let below = |c: usize| if c == 0 { n - 1 } else { c - 1 };
+        let above = |c: usize| if c + 1 == n { 0 } else { c + 1 };
+        let x = below(coord[0] as usize);
+        if D == 2 {
+            let y = coord[1] as usize;
+            for yy in [below(y), y, above(y)] {
+                visit(x + n * yy);
+            }
+        } else {
+            let (y, z) = (coord[1] as usize, coord[2] as usize);
+            for zz in [below(z), z, above(z)] {
+                for yy in [below(y), y, above(y)] {
+                    visit(x + n * (yy + n * zz));
                 }
             }
         }
@@ -990,12 +1014,17 @@ impl<const D: usize> MdEngine<D> {
         let (start_collisions, start_events) = (self.collisions, self.events);
         let rebase_every = (REBASE_EVERY_N * self.particles.len() as u64).max(1024);
         let mut frozen = false;
+        let mut seen_loads = u64::MAX;
         loop {
             if self.collisions >= target || self.events - start_events >= max_events {
                 break;
             }
             let stop = until - self.origin;
             let (time, p) = self.calendar.top();
+            if self.calendar.loads != seen_loads {
+                seen_loads = self.calendar.loads;
+                self.prefetch_ahead();
+            }
             if time == f64::INFINITY && stop == f64::INFINITY {
                 // Nothing can ever happen (all particles at rest) and no time limit: stop.
                 frozen = true;
@@ -1026,6 +1055,45 @@ impl<const D: usize> MdEngine<D> {
             }
         }
         RunOutcome { collisions: self.collisions - start_collisions, events: self.events - start_events, frozen }
+    }
+
+    /// Prefetching (hints only: never changes a result). Events come in calendar buckets of
+    /// about 16; at the load of bucket `b` the particles filed in bucket `b + 2` get their own
+    /// lines asked for, and those of bucket `b + 1` (whose own lines have arrived meanwhile)
+    /// their partners' lines and their candidates': the cell heads of their neighbourhood or
+    /// their neighbour-list entries and the listed particles. Once the state outgrows the
+    /// caches this overlaps the misses of ~30 coming events instead of taking them one by one.
+    #[inline]
+    fn prefetch_ahead(&self) {
+        for p in self.calendar.owners_ahead(2) {
+            self.calendar.prefetch_record(p);
+            prefetch(&self.particles[p]);
+            prefetch(&self.predictions[p]);
+            prefetch(&self.grid.coord[p]);
+            if self.lists.enabled() {
+                prefetch(&self.lists.len[p]);
+                prefetch(&self.lists.entries[p * self.lists.capacity]);
+            }
+        }
+        for p in self.calendar.owners_ahead(1) {
+            let prediction = &self.predictions[p];
+            let q = prediction.partner;
+            if q != NONE && prediction.collision_time <= prediction.crossing_time {
+                let q = q as usize;
+                prefetch(&self.particles[q]);
+                prefetch(&self.predictions[q]);
+                prefetch(&self.counters[q]);
+                prefetch(&self.grid.coord[q]);
+                self.calendar.prefetch_record(q);
+            }
+            if self.lists.enabled() {
+                for &q in self.lists.of(p) {
+                    prefetch(&self.particles[q as usize]);
+                }
+            } else {
+                self.grid.for_each_row_start(&self.grid.coord[p], |cell| prefetch(&self.grid.head[cell]));
+            }
+        }
     }
 
     fn take_sample(&mut self) {
