@@ -14,13 +14,15 @@ import json
 import math
 import sys
 from pathlib import Path
-from typing import List, Optional, Sequence
+from typing import TYPE_CHECKING, Callable, List, Optional, Sequence
 
 import numpy as np
 
 from . import __version__, sonine, theory
-from .progress import CollisionProgress
 from .system import System, SystemError
+
+if TYPE_CHECKING:
+    from .results import SimulationResult
 
 EXIT_BAD_INPUT = 2
 EXIT_NO_RESULT = 1
@@ -78,6 +80,42 @@ def positive_float():
         return value
 
     return parse
+
+
+# -- shared by the simulation commands (md, dsmc) ---------------------------------------------------
+
+
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments every simulation command starts with:
+    ``SYSTEM.toml --particles N --collisions-per-particle C [--seed S] [--json]``."""
+    parser.add_argument("system", metavar="SYSTEM.toml")
+    parser.add_argument("--particles", type=positive_int(2), required=True, metavar="N",
+                        help="number of simulated particles (>= 2)")
+    parser.add_argument("--collisions-per-particle", type=positive_float(), required=True, metavar="C",
+                        help="run length: each particle takes part in C collisions on average, C·N/2 in all (> 0)")
+    parser.add_argument("--seed", type=positive_int(0), default=0, metavar="S",
+                        help="random seed (>= 0, default 0)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run_simulation(args, simulate: Callable[[], "SimulationResult"],
+                   table: Callable[["SimulationResult"], str],
+                   interruption: Callable[["SimulationResult"], str]) -> int:
+    """Runs the simulation command ``args.command``: ``simulate()`` gives its result, a ValueError
+    from it (bad parameters, refused before anything is written) is a UsageError. The result goes
+    to stdout as one JSON object (``--json``) or as ``table(result)``; an interrupted run adds one
+    line on stderr, ``interrupted after N collisions`` followed by ``interruption(result)``, and
+    exits with EXIT_INTERRUPTED."""
+    try:
+        result = simulate()
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    print(result.to_json() if args.json else table(result))
+    if result.interrupted:
+        sys.stderr.write(f"deltamix {args.command}: interrupted after {result.collisions} collisions"
+                         f"{interruption(result)}\n")
+        return EXIT_INTERRUPTED
+    return 0
 
 
 def parse_vary(text: str):
@@ -202,88 +240,6 @@ def command_theory(args) -> int:
     return 0
 
 
-def _md_table(result) -> str:
-    averages = result.averages()
-    system = result.system
-    extra = result.extra
-
-    def value(name: str, index=None) -> str:
-        mean, error = averages.get(name), averages.get(f"{name}_err")
-        if index is not None and mean is not None:
-            mean, error = mean[index], error[index]
-        if mean is None:
-            return "null"
-        return f"{mean:.6g} ± {error:.2g}" if error is not None else f"{mean:.6g}"
-
-    lines = [
-        f"deltamix {__version__} — event-driven MD (d = {system.dim}, s = {system.species}, φ = {system.phi:g}, "
-        f"N = {result.parameters['particles']}, seed = {result.seed})"
-        + ("  [interrupted]" if result.interrupted else ""),
-        f"  collisions    = {result.collisions} ({result.parameters['collisions_per_particle']:.6g} per particle), "
-        f"time = {result.parameters['time']:.6g}, wall = {result.wall_seconds:.3g} s",
-        f"  averaged from t = {result.averaged_from_time:.6g} (sample {result.start} of {len(result.series)})",
-        f"  T*            = {value('T_star')}",
-    ]
-    if system.species == 2:
-        lines.append(f"  T_1/T_2       = {value('T_ratio')}")
-    lines.append(f"  Z = P/(nT)    = {value('compressibility_factor')}")
-    for i in range(system.species):
-        lines.append(f"  species {i + 1}: gamma = {value('gamma', i)}, kurtosis = {value('kurtosis', i)}")
-    chi = extra.get("chi_measured", {})
-    lines.append("  chi_ij (Enskog | approaching-pair contact | collision frequency):")
-    for i in range(system.species):
-        for j in range(i, system.species):
-            contact = chi.get("approaching")
-            frequency = chi.get("frequency")
-            cells = [f"{system.chi[i][j]:.4f}",
-                     "n/a" if contact is None or contact[i][j] is None else f"{contact[i][j]:.4f}",
-                     "n/a" if frequency is None else f"{frequency[i][j]:.4f}"]
-            lines.append(f"    {i + 1}{j + 1}: " + " | ".join(cells))
-    homogeneous = extra.get("homogeneous")
-    lines.append(f"  homogeneous   = {homogeneous} (max S(k_min) = {extra.get('structure_factor_kmin_max', float('nan')):.3g})")
-    for key in ("gij_file", "checkpoint_file", "snapshots_file"):
-        if key in extra:
-            lines.append(f"  {key.replace('_', ' ')}: {extra[key]}")
-    return "\n".join(lines)
-
-
-def command_md(args) -> int:
-    from . import md
-
-    system = load_system(args.system)
-    if system.phi <= 0:
-        raise UsageError(f"{args.system}: phi: MD needs a solid fraction > 0 (the box size follows from it), got {system.phi!r}")
-    if args.snapshot_every is not None and args.snapshots is None:
-        raise UsageError("--snapshot-every: needs --snapshots FILE.gsd")
-    if args.resume is not None and not Path(args.resume).is_file():
-        raise UsageError(f"--resume: no such file: {args.resume}")
-    for option, path in (("--checkpoint", args.checkpoint), ("--snapshots", args.snapshots), ("--gij", args.gij)):
-        if path is not None and not Path(path).resolve().parent.is_dir():
-            raise UsageError(f"{option}: directory does not exist: {Path(path).resolve().parent}")
-    progress = CollisionProgress("md")
-    try:
-        result = md.run(
-            system, args.particles, args.collisions_per_particle, args.seed,
-            snapshots=args.snapshots, snapshot_every=args.snapshot_every, checkpoint=args.checkpoint,
-            resume=args.resume, gij=args.gij, progress=progress,
-        )
-    except ValueError as error:  # bad parameters, refused before anything is written
-        raise UsageError(str(error)) from None
-    progress.close()
-    if args.json:
-        print(result.to_json())
-    else:
-        print(_md_table(result))
-    if result.interrupted:
-        where = f"; checkpoint written to {args.checkpoint}" if args.checkpoint else " (no --checkpoint: state not saved)"
-        sys.stderr.write(
-            f"deltamix md: interrupted after {result.collisions} collisions "
-            f"({result.parameters['collisions_per_particle']:.6g} per particle){where}\n"
-        )
-        return EXIT_INTERRUPTED
-    return 0
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="deltamix", description="Kinetic theory and simulation of Δ-model granular mixtures.")
     parser.add_argument("--version", action="version", version=f"deltamix {__version__}")
@@ -299,23 +255,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     theory_parser.set_defaults(handler=command_theory)
 
-    md_parser = commands.add_parser("md", help="event-driven molecular dynamics (hard disks/spheres)")
-    md_parser.add_argument("system", metavar="SYSTEM.toml")
-    md_parser.add_argument("--particles", metavar="N", required=True, type=positive_int(2))
-    md_parser.add_argument("--collisions-per-particle", metavar="C", required=True, type=positive_float(),
-                           help="each particle takes part in C collisions on average (C·N/2 in all)")
-    md_parser.add_argument("--seed", metavar="S", type=positive_int(0), default=0)
-    md_parser.add_argument("--json", action="store_true", help="print one JSON object")
-    md_parser.add_argument("--snapshots", metavar="FILE.gsd", help="GSD trajectory (OVITO reads it)")
-    md_parser.add_argument("--snapshot-every", metavar="C", type=positive_float(),
-                           help="a frame every C collisions per particle (default: first and last)")
-    md_parser.add_argument("--checkpoint", metavar="FILE", help="write the complete state at the end and on Ctrl-C")
-    md_parser.add_argument("--resume", metavar="FILE", help="continue this checkpoint for C more collisions per particle")
-    md_parser.add_argument("--gij", metavar="FILE.csv", help="write g_ij(r) (all and approaching pairs) over the averaged window")
-    md_parser.set_defaults(handler=command_md)
+    from . import dsmc, md, reproduce
 
-    from . import dsmc, reproduce
-
+    md.add_command(commands)
     dsmc.add_command(commands)
     reproduce.add_command(commands)
     return parser
@@ -348,7 +290,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
 if __name__ == "__main__":  # pragma: no cover
     # `python -m deltamix.cli` runs this file as __main__, a second copy of the module: use the
-    # package's copy, whose UsageError is the one the command modules (dsmc, reproduce) raise.
+    # package's copy, whose UsageError is the one the command modules (md, dsmc, reproduce) raise.
     from deltamix.cli import main as _package_main
 
     sys.exit(_package_main())

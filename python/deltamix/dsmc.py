@@ -316,17 +316,10 @@ def velocity_distribution(result: SimulationResult, species: int) -> VelocityDis
 def add_command(commands) -> None:
     """Adds ``deltamix dsmc SYSTEM.toml --particles N --collisions-per-particle C [--seed S]
     [--json]`` to the CLI's subparsers."""
-    from .cli import positive_float, positive_int
+    from .cli import add_run_arguments
 
     parser = commands.add_parser("dsmc", help="DSMC of the homogeneous Enskog equation (steady T*, γ_i, κ_i)")
-    parser.add_argument("system", metavar="SYSTEM.toml")
-    parser.add_argument("--particles", type=positive_int(2), required=True, metavar="N",
-                        help="number of simulated particles (>= 2)")
-    parser.add_argument("--collisions-per-particle", type=positive_float(),
-                        required=True, metavar="C", help="run length: C·N/2 collisions (> 0)")
-    parser.add_argument("--seed", type=positive_int(0), default=0, metavar="S",
-                        help="random seed (>= 0, default 0)")
-    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    add_run_arguments(parser)
     parser.set_defaults(handler=command_dsmc)
 
 
@@ -355,23 +348,17 @@ def _table(result: SimulationResult) -> str:
 
 
 def command_dsmc(args) -> int:
-    from .cli import UsageError, load_system
+    from .cli import EXIT_NO_RESULT, load_system, run_simulation
 
     system = load_system(args.system)
     try:
-        result = run(system, args.particles, args.collisions_per_particle, seed=args.seed,
-                     progress=sys.stderr.isatty())
-    except ValueError as error:
-        raise UsageError(str(error)) from None
-    except RuntimeError as error:
+        return run_simulation(
+            args,
+            lambda: run(system, args.particles, args.collisions_per_particle, seed=args.seed,
+                        progress=sys.stderr.isatty()),
+            _table,
+            lambda result: "; the averages above cover what was done",
+        )
+    except RuntimeError as error:  # the collision rate vanished (see run): no result
         sys.stderr.write(f"deltamix dsmc: {error}\n")
-        return 1
-    if args.json:
-        print(result.to_json())
-    else:
-        print(_table(result))
-    if result.interrupted:
-        sys.stderr.write(f"deltamix dsmc: interrupted after {result.collisions} collisions; "
-                         "the averages above cover what was done\n")
-        return 130
-    return 0
+        return EXIT_NO_RESULT
