@@ -2,6 +2,9 @@
 
 import pytest
 
+# The shared checkers assert too: let pytest explain their failures as it does in test files.
+pytest.register_assert_rewrite("sonine_helpers")
+
 
 def pytest_addoption(parser):
     parser.addoption(

@@ -15,6 +15,7 @@ from scipy import integrate
 from deltamix import System, _core, sonine, theory
 from deltamix.reproduce import case_one, case_three, case_two
 
+from sonine_helpers import check_sweep, random_systems
 from test_theory import random_system
 
 
@@ -403,40 +404,20 @@ def test_no_steady_state_is_said_clearly():
     assert isinstance(result, theory.NoSteadyStateError)
 
 
-def check_sweep(systems):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", sonine.SonineValidityWarning)
-        results = sonine.steady_states(systems, strict=False)
-    failures = 0
-    for system, state in zip(systems, results):
-        if isinstance(state, theory.NoSteadyStateError):
-            assert "first Sonine approximation has no steady state" in str(state)
-            failures += 1
-            continue
-        zeta, xi = sonine.moment_rates(system, state.gamma, state.T_star, state.kurtosis)
-        assert max(np.max(np.abs(zeta)), np.max(np.abs(xi))) < 1e-10, system
-        assert np.sum(system.fractions * state.gamma) == pytest.approx(1.0, abs=1e-13)
-        assert np.all(state.gamma > 0) and state.T_star > 0
-    return failures
-
-
 def test_robust_over_random_mixtures():
-    rng = np.random.default_rng(20261214)
-    systems = [random_system(rng) for _ in range(300)]
+    systems = random_systems(20261214, 300)
     # The branch is lost only for a few strongly non-Gaussian mixtures (docs/sonine.md).
-    assert check_sweep(systems) <= 0.05 * len(systems)
+    assert check_sweep(systems, order=1) <= 0.05 * len(systems)
 
 
 @pytest.mark.validation
 def test_robust_over_2000_random_mixtures():
-    rng = np.random.default_rng(20261213)
-    systems = [random_system(rng) for _ in range(2000)]
-    assert check_sweep(systems) <= 0.05 * len(systems)
+    systems = random_systems(20261213, 2000)
+    assert check_sweep(systems, order=1) <= 0.05 * len(systems)
 
 
 def test_validity_warning_for_kurtoses_outside_the_positive_range():
-    rng = np.random.default_rng(20261213)
-    systems = [random_system(rng) for _ in range(300)]
+    systems = random_systems(20261213, 300)
     with pytest.warns(sonine.SonineValidityWarning, match="not reliable"):
         results = sonine.steady_states(systems, strict=False)
     low, high = sonine.kurtosis_range(2)

@@ -7,7 +7,6 @@ import json
 import math
 import subprocess
 import sys
-import warnings
 
 import numpy as np
 import pytest
@@ -16,6 +15,7 @@ from scipy import integrate, optimize
 from deltamix import System, _core, _sonine_pairs, sonine, theory
 from deltamix.reproduce import case_one, case_three, case_two
 
+from sonine_helpers import check_sweep, random_systems, steady_state_residual
 from test_sonine import solid_angle
 from test_theory import random_system
 
@@ -261,11 +261,6 @@ def test_second_order_closed_forms_agree_with_monte_carlo_of_the_collision_rule(
 
 # --- the steady state -----------------------------------------------------------------------------------
 
-def second_order_residual(system, state):
-    rates = sonine.second_order_rates(system, state.gamma, state.T_star, state.kurtosis, state.a3)
-    return max(float(np.max(np.abs(rate))) for rate in rates)
-
-
 @pytest.mark.parametrize("dim", [2, 3])
 @pytest.mark.parametrize("alpha", [0.3, 0.7, 0.95])
 def test_second_order_mechanically_equivalent_species_reduce_to_one_component(dim, alpha):
@@ -300,7 +295,7 @@ def test_second_order_one_component_steady_state_solves_the_three_moment_equatio
             assert state.T_star == pytest.approx(1.0 / root**2, rel=1e-10)
             a = zeta_at(root)[1]
             assert state.kurtosis[0] == pytest.approx(a[0], rel=1e-9) and state.a3[0] == pytest.approx(a[1], rel=1e-9)
-            assert second_order_residual(system, state) < 1e-10
+            assert steady_state_residual(system, state, order=2) < 1e-10
 
 
 @pytest.mark.parametrize("lam", [0.0, 0.9, 2.0])
@@ -347,7 +342,7 @@ def test_second_order_dispatch_json_and_cli(tmp_path):
     direct = sonine.steady_state(system, order=2)
     assert state.approximation == "sonine2" and state.converged
     assert state.T_star == direct.T_star and np.all(state.a3 == direct.a3)
-    assert second_order_residual(system, state) == pytest.approx(state.residual, abs=1e-15)
+    assert steady_state_residual(system, state, order=2) == pytest.approx(state.residual, abs=1e-15)
     data = state.to_dict()
     assert data["kurtosis"] == [float(k) for k in state.kurtosis] and data["a3"] == [float(a) for a in state.a3]
     assert "a3" not in theory.steady_state(system, approximation="sonine").to_dict()  # first Sonine unchanged
@@ -378,34 +373,15 @@ def test_second_order_no_steady_state_is_said_clearly():
         sonine.steady_state(trace, order=2)
 
 
-def check_second_order_sweep(systems):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", sonine.SonineValidityWarning)
-        results = sonine.steady_states(systems, strict=False, order=2)
-    failures = 0
-    for system, state in zip(systems, results):
-        if isinstance(state, theory.NoSteadyStateError):
-            message = str(state)
-            assert "second Sonine approximation has no steady state" in message or "forever" in message
-            failures += 1
-            continue
-        assert second_order_residual(system, state) < 1e-10, system
-        assert np.sum(system.fractions * state.gamma) == pytest.approx(1.0, abs=1e-13)
-        assert np.all(state.gamma > 0) and state.T_star > 0
-    return failures
-
-
 def test_second_order_robust_over_random_mixtures():
-    rng = np.random.default_rng(20261214)
-    systems = [random_system(rng) for _ in range(300)]
-    assert check_second_order_sweep(systems) <= 0.05 * len(systems)
+    systems = random_systems(20261214, 300)
+    assert check_sweep(systems, order=2) <= 0.05 * len(systems)
 
 
 @pytest.mark.validation
 def test_second_order_robust_over_2000_random_mixtures():
-    rng = np.random.default_rng(20261213)
-    systems = [random_system(rng) for _ in range(2000)]
-    assert check_second_order_sweep(systems) <= 0.05 * len(systems)
+    systems = random_systems(20261213, 2000)
+    assert check_sweep(systems, order=2) <= 0.05 * len(systems)
 
 
 @pytest.mark.validation
