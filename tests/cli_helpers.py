@@ -2,6 +2,7 @@
 
 import os
 import pty
+import re
 import select
 import signal
 import subprocess
@@ -21,21 +22,24 @@ def _read_available(fd, timeout):
         return b""
 
 
-def interrupt_when_running(command, label, startup_timeout=300.0, finish_timeout=120.0):
+def interrupt_when_running(command, label, startup_timeout=300.0, finish_timeout=120.0, ready=None):
     """Runs ``command`` (a deltamix CLI run) with stderr on a terminal, as a user at a shell
     would, waits until its progress bar ``label [`` shows — the run itself has started, however
-    long the start-up took on a loaded machine — then sends SIGINT (a Ctrl-C) and returns
-    ``(returncode, stdout, stderr)``."""
+    long the start-up took on a loaded machine — or, if given, until stderr matches the regular
+    expression ``ready`` (e.g. a bar that counts a finished run), then sends SIGINT (a Ctrl-C)
+    and returns ``(returncode, stdout, stderr)``."""
+    running = re.compile(ready.encode() if ready is not None else re.escape(f"{label} [".encode()))
     controller, terminal = pty.openpty()
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=terminal)
     os.close(terminal)
     seen = b""
     try:
         deadline = time.monotonic() + startup_timeout
-        while f"{label} [".encode() not in seen:
+        while not running.search(seen):
             chunk = _read_available(controller, deadline - time.monotonic())
             if chunk is None:
-                pytest.fail(f"no progress bar within {startup_timeout} s; stderr so far: {seen.decode(errors='replace')}")
+                pytest.fail(f"no {'progress bar' if ready is None else repr(ready)} within {startup_timeout} s; "
+                            f"stderr so far: {seen.decode(errors='replace')}")
             if not chunk:  # the process ended before its run started: the caller sees what it said
                 break
             seen += chunk

@@ -98,10 +98,16 @@ def test_cli_ctrl_c_keeps_the_stored_runs_and_says_how_to_resume(tmp_path):
     from cli_helpers import interrupt_when_running
 
     out = tmp_path / "results"
+    # Ctrl-C once the bar counts a stored run: the other workers are busy with theirs.
     returncode, _, stderr = interrupt_when_running(
-        [sys.executable, "-m", "deltamix", "reproduce", "--quick", "--figure", "1", "--out", str(out)], "sweep")
+        [sys.executable, "-m", "deltamix", "reproduce", "--quick", "--figure", "1", "--out", str(out)], "sweep",
+        ready=r"sweep \[[#.]*\] \d+/\d+ runs \([1-9]\d* stored")
     assert returncode == 130, stderr
-    assert "the same command resumes from the stored runs" in stderr
+    # Nothing after our one line: no traceback, nor the stopped pool's exit-time noise.
+    assert "Traceback" not in stderr and "Exception ignored" not in stderr, stderr
+    last = [line for line in stderr.replace("\r", "\n").splitlines() if line.strip()][-1]
+    assert last.startswith("deltamix reproduce: interrupted after "), stderr
+    assert last.endswith("the same command resumes from the stored runs"), stderr
     from deltamix.store import ResultsStore
 
     assert len(list(ResultsStore(out / "runs").keys())) >= 1, "the runs done before the Ctrl-C were not kept"

@@ -455,6 +455,10 @@ def run_sweep(
 # -- executors -----------------------------------------------------------------------------------
 
 
+#: How long :meth:`LocalProcessExecutor.terminate` waits for the stopped pool's management thread.
+_MANAGER_JOIN_SECONDS = 30.0
+
+
 class LocalProcessExecutor(concurrent.futures.Executor):
     """The embedded default: a :class:`concurrent.futures.ProcessPoolExecutor` of ``workers``
     processes (default: all cores), started with ``forkserver`` (``spawn`` where that is not
@@ -488,13 +492,22 @@ class LocalProcessExecutor(concurrent.futures.Executor):
             self._pool.terminate_workers()
             return
         # Before 3.14 the pool has no public way to stop a running call: kill its processes
-        # (taken before shutdown, which forgets them).
+        # (taken before shutdown, which forgets them, as it forgets its management thread).
         _ignore_cancelled_future_race()
         processes = list((getattr(self._pool, "_processes", None) or {}).values())
+        manager = getattr(self._pool, "_executor_manager_thread", None)
         self._pool.shutdown(wait=False, cancel_futures=True)
         for process in processes:
             if process.is_alive():
                 process.terminate()
+        # The management thread, finding its workers dead, fails their calls and closes the
+        # pool's wake-up pipe. Wait for it: left running, it can close that pipe while the exiting
+        # interpreter's _python_exit writes to it, which 3.11 does without a lock ("Exception
+        # ignored in threading._shutdown ... OSError: Bad file descriptor" after our own report;
+        # upstream added the lock in gh-125451, from 3.12). It ends once the killed workers are
+        # reaped; the bound only keeps a Ctrl-C from ever hanging on it.
+        if manager is not None:
+            manager.join(timeout=_MANAGER_JOIN_SECONDS)
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
         self._pool.shutdown(wait=wait, cancel_futures=cancel_futures)
