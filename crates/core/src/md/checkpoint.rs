@@ -154,8 +154,8 @@ impl<const D: usize> MdEngine<D> {
             w.u32(p.next);
             w.u32(p.species);
         }
-        w.u64s(&self.counters);
-        for e in &self.predictions {
+        w.u64s(&self.particles.iter().map(|p| p.counter).collect::<Vec<u64>>());
+        for e in self.particles.iter().map(|p| &p.prediction) {
             w.f64(e.collision_time);
             w.f64(e.crossing_time);
             w.u64(e.partner_counter);
@@ -166,8 +166,8 @@ impl<const D: usize> MdEngine<D> {
         w.u64(self.grid.n as u64);
         w.f64(self.grid.len);
         w.u32s(&self.grid.head);
-        w.u32s(&self.grid.prev);
-        for coord in &self.grid.coord {
+        w.u32s(&self.particles.iter().map(|p| p.prev).collect::<Vec<u32>>());
+        for coord in self.particles.iter().map(|p| &p.coord) {
             for k in 0..D {
                 w.u32(coord[k]);
             }
@@ -292,7 +292,10 @@ impl<const D: usize> MdEngine<D> {
             if species as usize >= s {
                 return Err(MdError("checkpoint: particle of an unknown species".into()));
             }
-            particles.push(Particle { pos, vel, time, next, species });
+            let mut particle = Particle::new(pos, vel, species);
+            particle.time = time;
+            particle.next = next;
+            particles.push(particle);
         }
         let counters = r.u64s()?;
         let mut predictions = Vec::with_capacity(n);
@@ -404,6 +407,12 @@ impl<const D: usize> MdEngine<D> {
                 sigma * sigma
             })
             .collect();
+        for (k, particle) in particles.iter_mut().enumerate() {
+            particle.counter = counters[k];
+            particle.prediction = predictions[k];
+            particle.prev = prev[k];
+            particle.coord = coord[k];
+        }
         let calendar = Calendar::new(&predictions.iter().map(|e| e.key()).collect::<Vec<f64>>());
         Ok(MdEngine {
             mixture,
@@ -412,9 +421,7 @@ impl<const D: usize> MdEngine<D> {
             sigma2,
             box_len,
             particles,
-            counters,
-            predictions,
-            grid: Grid { n: grid_n, len: grid_len, head, prev, coord },
+            grid: Grid { n: grid_n, len: grid_len, head },
             calendar,
             now,
             origin,

@@ -186,10 +186,13 @@ impl MdConfig {
     }
 }
 
-/// The data read for every neighbour in a scan, kept in one cache line (48/64 bytes, aligned
-/// to 64 so that no record straddles two lines).
+/// Everything an event on a particle reads or writes, in two adjacent cache lines (aligned to
+/// 128 bytes: the hardware fetches such a pair together). The first line holds what a scan
+/// reads of every neighbour (position, velocity, clock, cell link, species), the second the
+/// particle's own bookkeeping; one record instead of parallel arrays means one miss, not five,
+/// for a particle an event touches once the state outgrows the caches.
 #[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C, align(64))]
+#[repr(C, align(128))]
 pub(crate) struct Particle<const D: usize> {
     /// Position at the particle's own time `time`, inside its cell up to rounding.
     pub pos: [f64; D],
@@ -198,6 +201,20 @@ pub(crate) struct Particle<const D: usize> {
     /// Next particle of the same cell (`NONE` ends the list).
     pub next: u32,
     pub species: u32,
+    pub prediction: Prediction,
+    /// Collisions the particle has taken part in (64-bit: never wraps).
+    pub counter: u64,
+    /// Cell coordinates.
+    pub coord: [u32; D],
+    /// Previous particle of the same cell (`NONE` for the first).
+    pub prev: u32,
+}
+
+impl<const D: usize> Particle<D> {
+    /// A particle at `pos` with velocity `vel`, at time 0, in no cell, with no prediction.
+    pub fn new(pos: [f64; D], vel: [f64; D], species: u32) -> Self {
+        Particle { pos, vel, time: 0.0, next: NONE, species, prediction: Prediction::EMPTY, counter: 0, coord: [0; D], prev: NONE }
+    }
 }
 
 /// A particle's predictions.
@@ -233,10 +250,6 @@ pub(crate) struct Grid<const D: usize> {
     pub len: f64,
     /// First particle of each cell.
     pub head: Vec<u32>,
-    /// Previous particle in the cell list (`NONE` for the first).
-    pub prev: Vec<u32>,
-    /// Cell coordinates of each particle.
-    pub coord: Vec<[u32; D]>,
 }
 
 impl<const D: usize> Grid<D> {
@@ -353,9 +366,6 @@ pub struct MdEngine<const D: usize> {
     pub(crate) sigma2: Vec<f64>,
     pub(crate) box_len: f64,
     pub(crate) particles: Vec<Particle<D>>,
-    /// Collisions each particle has taken part in (64-bit: never wraps).
-    pub(crate) counters: Vec<u64>,
-    pub(crate) predictions: Vec<Prediction>,
     pub(crate) grid: Grid<D>,
     pub(crate) calendar: Calendar,
     /// Current time relative to `origin`.
@@ -450,7 +460,7 @@ impl<const D: usize> MdEngine<D> {
         } else {
             (NeighbourLists::none(), grid_n)
         };
-        let grid = Grid { n: grid_n, len: box_len / grid_n as f64, head: vec![NONE; grid_n.pow(D as u32)], prev: vec![NONE; n], coord: vec![[0; D]; n] };
+        let grid = Grid { n: grid_n, len: box_len / grid_n as f64, head: vec![NONE; grid_n.pow(D as u32)] };
         let measurements = Measurements::new(mixture, &config, box_len, n);
         let mut engine = MdEngine {
             mixture: mixture.clone(),
@@ -459,8 +469,6 @@ impl<const D: usize> MdEngine<D> {
             sigma2,
             box_len,
             particles,
-            counters: vec![0; n],
-            predictions: vec![Prediction::EMPTY; n],
             grid,
             calendar: Calendar::new(&[]),
             now: 0.0,
@@ -476,7 +484,7 @@ impl<const D: usize> MdEngine<D> {
         };
         for p in 0..n {
             let coord = engine.grid.coord_of(&engine.particles[p].pos);
-            engine.grid.coord[p] = coord;
+            engine.particles[p].coord = coord;
             engine.insert_in_cell(p);
         }
         if engine.lists.enabled() {
@@ -518,11 +526,11 @@ impl<const D: usize> MdEngine<D> {
             }
         }
         for p in 0..n {
-            self.predictions[p] = Prediction::EMPTY;
+            self.particles[p].prediction = Prediction::EMPTY;
             self.predict_move(p);
             self.predict_collision_full(p);
         }
-        let keys: Vec<f64> = self.predictions.iter().map(|e| e.key()).collect();
+        let keys: Vec<f64> = self.particles.iter().map(|e| e.prediction.key()).collect();
         self.calendar = Calendar::new(&keys);
     }
 
@@ -530,28 +538,28 @@ impl<const D: usize> MdEngine<D> {
 
     #[inline]
     fn insert_in_cell(&mut self, p: usize) {
-        let cell = self.grid.index(&self.grid.coord[p]);
+        let cell = self.grid.index(&self.particles[p].coord);
         let first = self.grid.head[cell];
         self.particles[p].next = first;
         if first != NONE {
-            self.grid.prev[first as usize] = p as u32;
+            self.particles[first as usize].prev = p as u32;
         }
-        self.grid.prev[p] = NONE;
+        self.particles[p].prev = NONE;
         self.grid.head[cell] = p as u32;
     }
 
     #[inline]
     fn remove_from_cell(&mut self, p: usize) {
-        let prev = self.grid.prev[p];
+        let prev = self.particles[p].prev;
         let next = self.particles[p].next;
         if prev == NONE {
-            let cell = self.grid.index(&self.grid.coord[p]);
+            let cell = self.grid.index(&self.particles[p].coord);
             self.grid.head[cell] = next;
         } else {
             self.particles[prev as usize].next = next;
         }
         if next != NONE {
-            self.grid.prev[next as usize] = prev;
+            self.particles[next as usize].prev = prev;
         }
     }
 
@@ -604,14 +612,14 @@ impl<const D: usize> MdEngine<D> {
                 (root - b) / a
             }
         };
-        self.predictions[p].crossing_time = self.now + t;
+        self.particles[p].prediction.crossing_time = self.now + t;
     }
 
     /// Time at which `p` (up to date) leaves its cell, never before now.
     #[inline]
     fn predict_crossing(&mut self, p: usize) {
         let particle = &self.particles[p];
-        let coord = &self.grid.coord[p];
+        let coord = &self.particles[p].coord;
         let mut best = f64::INFINITY;
         let mut code = 0u32;
         for k in 0..D {
@@ -630,7 +638,7 @@ impl<const D: usize> MdEngine<D> {
                 code = 2 * k as u32 + (v > 0.0) as u32;
             }
         }
-        let prediction = &mut self.predictions[p];
+        let prediction = &mut self.particles[p].prediction;
         prediction.crossing_time = self.now + best.max(0.0);
         prediction.crossing = code;
     }
@@ -689,7 +697,7 @@ impl<const D: usize> MdEngine<D> {
         let me = self.particles[p];
         let s = self.mixture.species();
         let row = me.species as usize * s;
-        self.grid.for_each_neighbour(&self.grid.coord[p], self.box_len, layer, |cell, shift| {
+        self.grid.for_each_neighbour(&self.particles[p].coord, self.box_len, layer, |cell, shift| {
             let mut q = self.grid.head[cell];
             while q != NONE {
                 let other = &self.particles[q as usize];
@@ -740,7 +748,7 @@ impl<const D: usize> MdEngine<D> {
         let centre = self.lists.centre[p];
         let s = self.mixture.species();
         let row = self.particles[p].species as usize * s;
-        self.grid.for_each_neighbour(&self.grid.coord[p], self.box_len, None, |cell, shift| {
+        self.grid.for_each_neighbour(&self.particles[p].coord, self.box_len, None, |cell, shift| {
             let mut q = self.grid.head[cell];
             while q != NONE {
                 let other = &self.particles[q as usize];
@@ -789,7 +797,7 @@ impl<const D: usize> MdEngine<D> {
         }
         self.lists.len[p] = 0;
         self.remove_from_cell(p);
-        self.grid.coord[p] = self.grid.coord_of(&self.lists.centre[p]);
+        self.particles[p].coord = self.grid.coord_of(&self.lists.centre[p]);
         self.insert_in_cell(p);
         self.collect_list(p);
         for i in 0..self.lists.len[p] as usize {
@@ -803,8 +811,8 @@ impl<const D: usize> MdEngine<D> {
     /// Stores the collision found by a scan.
     #[inline]
     fn store_collision(&mut self, p: usize, best: f64, partner: u32) {
-        let counter = if partner == NONE { 0 } else { self.counters[partner as usize] };
-        let prediction = &mut self.predictions[p];
+        let counter = if partner == NONE { 0 } else { self.particles[partner as usize].counter };
+        let prediction = &mut self.particles[p].prediction;
         prediction.partner = partner;
         prediction.partner_counter = counter;
         prediction.collision_time = if partner == NONE { f64::INFINITY } else { self.now + best };
@@ -818,37 +826,37 @@ impl<const D: usize> MdEngine<D> {
 
     #[inline(always)]
     fn prediction_valid(&self, p: usize) -> bool {
-        let prediction = &self.predictions[p];
-        prediction.partner == NONE || self.counters[prediction.partner as usize] == prediction.partner_counter
+        let prediction = &self.particles[p].prediction;
+        prediction.partner == NONE || self.particles[prediction.partner as usize].counter == prediction.partner_counter
     }
 
     // -- events ----------------------------------------------------------------------------------
 
     /// Moves `p` (up to date) into the next cell along its predicted crossing.
     fn cross(&mut self, p: usize) {
-        let code = self.predictions[p].crossing;
+        let code = self.particles[p].prediction.crossing;
         let axis = (code / 2) as usize;
         let up = code % 2 == 1;
         self.remove_from_cell(p);
-        let c = self.grid.coord[p][axis] as usize;
+        let c = self.particles[p].coord[axis] as usize;
         if up {
             if c + 1 == self.grid.n {
-                self.grid.coord[p][axis] = 0;
+                self.particles[p].coord[axis] = 0;
                 self.particles[p].pos[axis] -= self.box_len;
             } else {
-                self.grid.coord[p][axis] = (c + 1) as u32;
+                self.particles[p].coord[axis] = (c + 1) as u32;
             }
         } else if c == 0 {
-            self.grid.coord[p][axis] = (self.grid.n - 1) as u32;
+            self.particles[p].coord[axis] = (self.grid.n - 1) as u32;
             self.particles[p].pos[axis] += self.box_len;
         } else {
-            self.grid.coord[p][axis] = (c - 1) as u32;
+            self.particles[p].coord[axis] = (c - 1) as u32;
         }
         self.insert_in_cell(p);
         self.predict_crossing(p);
         if self.prediction_valid(p) {
             let layer = (axis, if up { 1 } else { -1 });
-            let stored = &self.predictions[p];
+            let stored = &self.particles[p].prediction;
             let (best0, partner0) = (stored.collision_time - self.now, stored.partner);
             let (best, partner) = self.scan(p, Some(layer), best0, partner0);
             if partner != partner0 {
@@ -899,20 +907,20 @@ impl<const D: usize> MdEngine<D> {
             let (lo, hi) = if ia <= ib { (ia, ib) } else { (ib, ia) };
             self.pair_collisions[lo * s + hi] += 1;
         }
-        self.counters[a] += 1;
-        self.counters[b] += 1;
+        self.particles[a].counter += 1;
+        self.particles[b].counter += 1;
     }
 
     /// Processes the calendar's top event (of particle `p`, at the current time).
     #[inline]
     fn process(&mut self, p: usize) {
-        let prediction = self.predictions[p];
+        let prediction = self.particles[p].prediction;
         self.advance(p);
         if prediction.partner != NONE && prediction.collision_time <= prediction.crossing_time {
             let q = prediction.partner as usize;
-            if self.counters[q] != prediction.partner_counter {
+            if self.particles[q].counter != prediction.partner_counter {
                 self.predict_collision_full(p);
-                self.calendar.update(p, self.predictions[p].key());
+                self.calendar.update(p, self.particles[p].prediction.key());
                 return;
             }
             self.advance(q);
@@ -920,7 +928,7 @@ impl<const D: usize> MdEngine<D> {
             for x in [p, q] {
                 self.predict_move(x);
                 self.predict_collision_full(x);
-                self.calendar.update(x, self.predictions[x].key());
+                self.calendar.update(x, self.particles[x].prediction.key());
             }
         } else {
             if self.lists.enabled() {
@@ -928,7 +936,7 @@ impl<const D: usize> MdEngine<D> {
             } else {
                 self.cross(p);
             }
-            self.calendar.update(p, self.predictions[p].key());
+            self.calendar.update(p, self.particles[p].prediction.key());
         }
     }
 
@@ -941,7 +949,7 @@ impl<const D: usize> MdEngine<D> {
         for p in 0..self.particles.len() {
             self.advance(p);
             self.particles[p].time = 0.0;
-            let prediction = &mut self.predictions[p];
+            let prediction = &mut self.particles[p].prediction;
             prediction.collision_time -= now;
             prediction.crossing_time -= now;
         }
@@ -972,36 +980,24 @@ impl<const D: usize> MdEngine<D> {
         self.lists.renumber(&order, &new_of);
         let map = |q: u32| if q == NONE { NONE } else { new_of[q as usize] };
         let mut particles = huge_page_vec(n);
-        let mut prev = huge_page_vec(n);
-        let mut coord = huge_page_vec(n);
-        let mut counters = huge_page_vec(n);
-        let mut predictions = huge_page_vec(n);
         let mut ids = huge_page_vec(n);
         for &old in &order {
             let o = old as usize;
             let mut particle = self.particles[o];
             particle.next = map(particle.next);
+            particle.prev = map(particle.prev);
+            particle.prediction.partner = map(particle.prediction.partner);
             particles.push(particle);
-            prev.push(map(self.grid.prev[o]));
-            coord.push(self.grid.coord[o]);
-            counters.push(self.counters[o]);
-            let mut prediction = self.predictions[o];
-            prediction.partner = map(prediction.partner);
-            predictions.push(prediction);
             ids.push(self.ids[o]);
         }
         for head in &mut self.grid.head {
             *head = map(*head);
         }
         self.particles = particles;
-        self.grid.prev = prev;
-        self.grid.coord = coord;
-        self.counters = counters;
-        self.predictions = predictions;
         self.ids = ids;
         // Equal keys are ordered by owner: the calendar is rebuilt under the new numbering (and
         // after a re-basing, from the shifted keys).
-        let keys: Vec<f64> = self.predictions.iter().map(|e| e.key()).collect();
+        let keys: Vec<f64> = self.particles.iter().map(|e| e.prediction.key()).collect();
         self.calendar.reset(&keys);
     }
 
@@ -1058,42 +1054,46 @@ impl<const D: usize> MdEngine<D> {
     }
 
     /// Prefetching (hints only: never changes a result). Events come in calendar buckets of
-    /// about 16; at the load of bucket `b` the particles filed in bucket `b + 2` get their own
-    /// lines asked for, and those of bucket `b + 1` (whose own lines have arrived meanwhile)
-    /// their partners' lines and their candidates': the cell heads of their neighbourhood or
-    /// their neighbour-list entries and the listed particles. Once the state outgrows the
-    /// caches this overlaps the misses of ~30 coming events instead of taking them one by one.
+    /// about 16; at the load of bucket `b` the particles filed in bucket `b + 2` get their
+    /// records asked for, and those of bucket `b + 1` (whose records have arrived meanwhile)
+    /// their partners' records and their candidates': the cell heads of their neighbourhood or
+    /// their listed particles. Once the state outgrows the caches this overlaps the misses of
+    /// ~30 coming events instead of taking them one by one. (Deeper pipelines — heads two
+    /// buckets ahead and the cells' first particles one ahead, the crossing's new block, the
+    /// partner's block — cost more than they saved: measured −5% to −25% at N = 10⁴ … 10⁶.)
     #[inline]
     fn prefetch_ahead(&self) {
         for p in self.calendar.owners_ahead(2) {
             self.calendar.prefetch_record(p);
-            prefetch(&self.particles[p]);
-            prefetch(&self.predictions[p]);
-            prefetch(&self.grid.coord[p]);
+            self.prefetch_particle(p);
             if self.lists.enabled() {
                 prefetch(&self.lists.len[p]);
                 prefetch(&self.lists.entries[p * self.lists.capacity]);
             }
         }
         for p in self.calendar.owners_ahead(1) {
-            let prediction = &self.predictions[p];
+            let prediction = &self.particles[p].prediction;
             let q = prediction.partner;
             if q != NONE && prediction.collision_time <= prediction.crossing_time {
-                let q = q as usize;
-                prefetch(&self.particles[q]);
-                prefetch(&self.predictions[q]);
-                prefetch(&self.counters[q]);
-                prefetch(&self.grid.coord[q]);
-                self.calendar.prefetch_record(q);
+                self.prefetch_particle(q as usize);
+                self.calendar.prefetch_record(q as usize);
             }
             if self.lists.enabled() {
                 for &q in self.lists.of(p) {
                     prefetch(&self.particles[q as usize]);
                 }
             } else {
-                self.grid.for_each_row_start(&self.grid.coord[p], |cell| prefetch(&self.grid.head[cell]));
+                self.grid.for_each_row_start(&self.particles[p].coord, |cell| prefetch(&self.grid.head[cell]));
             }
         }
+    }
+
+    /// Both lines of `p`'s record.
+    #[inline(always)]
+    fn prefetch_particle(&self, p: usize) {
+        let record = &self.particles[p] as *const Particle<D> as *const u8;
+        prefetch(record);
+        prefetch(record.wrapping_add(64));
     }
 
     fn take_sample(&mut self) {
@@ -1212,7 +1212,7 @@ impl<const D: usize> MdEngine<D> {
         let mut best = (f64::INFINITY, 0, 0);
         let mut cells = Vec::new();
         for p in 0..self.particles.len() {
-            self.grid.neighbours(&self.grid.coord[p], self.box_len, None, &mut cells);
+            self.grid.neighbours(&self.particles[p].coord, self.box_len, None, &mut cells);
             for (cell, _) in &cells {
                 let mut q = self.grid.head[*cell as usize];
                 while q != NONE {
@@ -1250,10 +1250,10 @@ impl<const D: usize> MdEngine<D> {
                     return Err(format!("particle {qi} appears twice in the cell lists"));
                 }
                 seen[qi] = true;
-                if self.grid.index(&self.grid.coord[qi]) != cell {
+                if self.grid.index(&self.particles[qi].coord) != cell {
                     return Err(format!("particle {qi} listed in cell {cell} but its coordinates say otherwise"));
                 }
-                if self.grid.prev[qi] != prev {
+                if self.particles[qi].prev != prev {
                     return Err(format!("particle {qi}: broken back link"));
                 }
                 prev = q;
@@ -1277,7 +1277,7 @@ impl<const D: usize> MdEngine<D> {
                 let x = particle.pos[k] + particle.vel[k] * dt;
                 let (x, in_cell) = if self.lists.enabled() { (self.lists.centre[p][k], x - self.lists.centre[p][k]) } else { (x, 0.0) };
                 displacement2 += in_cell * in_cell;
-                let c = self.grid.coord[p][k] as f64;
+                let c = self.particles[p].coord[k] as f64;
                 if x < c * self.grid.len - tolerance || x > (c + 1.0) * self.grid.len + tolerance {
                     return Err(format!("particle {p} is outside its cell along axis {k}"));
                 }
@@ -1285,10 +1285,10 @@ impl<const D: usize> MdEngine<D> {
             if self.lists.enabled() && displacement2.sqrt() > 0.5 * self.lists.shell * (1.0 + 1e-9) {
                 return Err(format!("particle {p} left its neighbour-list shell"));
             }
-            if self.calendar.time_of(p) != self.predictions[p].key() {
+            if self.calendar.time_of(p) != self.particles[p].prediction.key() {
                 return Err(format!("particle {p}: calendar key differs from its prediction"));
             }
-            if self.predictions[p].key() < self.now {
+            if self.particles[p].prediction.key() < self.now {
                 return Err(format!("particle {p}: event predicted in the past"));
             }
         }

@@ -42,7 +42,7 @@ pub(crate) fn build<const D: usize>(mixture: &Mixture, config: MdConfig) -> Resu
     let mut particles: Vec<Particle<D>> = positions
         .iter()
         .zip(&species)
-        .map(|(pos, &kind)| Particle { pos: *pos, vel: [0.0; D], time: 0.0, next: NONE, species: kind })
+        .map(|(pos, &kind)| Particle::new(*pos, [0.0; D], kind))
         .collect();
     maxwellian(&mut particles, &mixture.masses, config.temperature, &mut rng);
 
@@ -72,7 +72,7 @@ pub(crate) fn build<const D: usize>(mixture: &Mixture, config: MdConfig) -> Resu
                     }
                     x
                 });
-                Particle { pos, vel: p.vel, time: 0.0, next: NONE, species: p.species }
+                Particle::new(pos, p.vel, p.species)
             })
             .collect();
     }
