@@ -12,6 +12,6 @@
 pub mod collision;
 pub mod dsmc;
 pub mod md;
-mod memory;
+pub mod memory;
 pub mod mixture;
 pub mod observables;

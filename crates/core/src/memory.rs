@@ -4,7 +4,7 @@
 /// Asks the kernel to back a large, not yet touched buffer with huge pages (Linux transparent
 /// huge pages in `madvise` mode): the random accesses of the event loop then miss the TLB far
 /// less for N ≳ 10⁶. Only a hint; nothing else changes.
-pub(crate) fn advise_huge_pages<T>(buffer: &mut [T]) {
+pub fn advise_huge_pages<T>(buffer: &mut [T]) {
     #[cfg(target_os = "linux")]
     {
         const PAGE: usize = 4096;
@@ -26,7 +26,7 @@ pub(crate) fn advise_huge_pages<T>(buffer: &mut [T]) {
 
 /// Asks for the cache line at `item` (any address: a prefetch is only a hint).
 #[inline(always)]
-pub(crate) fn prefetch<T>(item: *const T) {
+pub fn prefetch<T>(item: *const T) {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: a prefetch never faults and has no visible effect, whatever the address.
     unsafe {
