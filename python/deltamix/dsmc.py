@@ -206,7 +206,7 @@ def run(
     wall_seconds = time.perf_counter() - started
     if stop == "stalled":
         raise RuntimeError(
-            f"dsmc: the collision rate vanished after {engine.collisions} of {total} collisions "
+            f"the collision rate vanished after {engine.collisions} of {total} collisions "
             "(the gas cooled until its velocities underflowed; an undriven mixture has no steady state)"
         )
 
