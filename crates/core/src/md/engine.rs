@@ -78,15 +78,28 @@ impl Placement {
 }
 
 /// Cap on cells per particle when `cells_per_particle` is 0. More, smaller cells mean more
-/// cell crossings (events, each a cache miss in large systems) but fewer candidates per scan;
-/// measured optimum over φ = 0.002 … 0.45 and N = 10⁴ … 10⁶: `max(0.5, 20φ)` in 2D and
-/// `clamp(100φ, 1, 8)` in 3D. Dense systems are limited by the σ_max cell side anyway.
+/// cell crossings (events) but fewer candidates per scan. Per collision the cost is about
+/// `X·(e + 3^{d−1}(c + t/m)) + 2·3^d(c + t/m)`, with `X ∝ λ/ℓ` crossings (free path λ, cell
+/// side ℓ), `m` cells per particle, `e` the cost of an event, `c` of a cell visit and `t` of a
+/// candidate test; measured (3D, φ = 0.002, N = 10⁴) `e ≈ 160 ns`, `t ≈ 20 ns`, so even dilute
+/// cells should hold fewer than one particle in 3D. Measured optimum over φ = 0.001 … 0.45 and
+/// N = 10⁴ … 10⁵ (docs/md.md): `max(0.5, 20φ)` in 2D (flat within ±5% over 0.35 … 1 when
+/// dilute) and `clamp(4 + 200φ, 1, 8)` in 3D. Dense systems are limited by the σ_max cell side.
 pub fn auto_cells_per_particle(dim: usize, phi: f64) -> f64 {
     if dim == 2 {
         (20.0 * phi).max(0.5)
     } else {
-        (100.0 * phi).clamp(1.0, 8.0)
+        (4.0 + 200.0 * phi).clamp(1.0, 8.0)
     }
+}
+
+/// Whether cell scans test candidates without branches (same decisions; see
+/// [`MdEngine::pair_test`]). Measured (md_smoke, N = 10⁴): faster for spheres on cells at every
+/// φ (+10% at φ = 0.002, +7% at 0.3) and for disks below φ ≈ 0.15 (+13% at 0.002, +4% at 0.1),
+/// slower for denser disks (−5% at 0.2, −6% at 0.3), where the lower bound `(r²−σ²)/(−2b)`
+/// against a nearby earliest collision rejects most candidates before the square root.
+pub fn branchless_pair_tests(dim: usize, phi: f64) -> bool {
+    dim == 3 || phi < 0.15
 }
 
 /// Neighbour-list shell (units of σ_max) when `neighbour_shell` is negative; 0 means cell
@@ -641,8 +654,38 @@ impl<const D: usize> MdEngine<D> {
     /// `t ≥ (r² − σ²)/(−2b)` against `best`, a negative discriminant. An approaching pair at or
     /// inside contact collides at once (unless the approach is tangential to rounding, which
     /// would not separate it); ties at time 0 go to the lower index.
+    ///
+    /// `BRANCHLESS` makes exactly the same decisions from the same arithmetic, but evaluates the
+    /// tests beyond contact as one condition without branches: `b ≥ 0` is a coin flip among
+    /// cell neighbours (half approach), which a branch mispredicts every other candidate, while
+    /// always paying the division and square root costs less when the lower bound rarely
+    /// rejects (see [`branchless_pair_tests`]).
     #[inline(always)]
-    fn pair_test(r: &[f64; D], v: &[f64; D], sigma2: f64, q: u32, best: &mut f64, partner: &mut u32) {
+    fn pair_test<const BRANCHLESS: bool>(r: &[f64; D], v: &[f64; D], sigma2: f64, q: u32, best: &mut f64, partner: &mut u32) {
+        if BRANCHLESS {
+            let (mut b, mut r2, mut v2) = (0.0, 0.0, 0.0);
+            for k in 0..D {
+                b += r[k] * v[k];
+                r2 += r[k] * r[k];
+                v2 += v[k] * v[k];
+            }
+            let gap = r2 - sigma2;
+            if gap <= 0.0 {
+                if b < 0.0 && b * b > GRAZING * r2 * v2 && (0.0 < *best || (0.0 == *best && q < *partner)) {
+                    *best = 0.0;
+                    *partner = q;
+                }
+                return;
+            }
+            let discriminant = b * b - v2 * gap;
+            let t = gap / (-b + discriminant.max(0.0).sqrt());
+            let hit = (b < 0.0) & (gap < -2.0 * b * *best) & (discriminant > GRAZING * sigma2 * v2) & (t < *best);
+            if hit {
+                *best = t;
+                *partner = q;
+            }
+            return;
+        }
         let mut b = 0.0;
         for k in 0..D {
             b += r[k] * v[k];
@@ -685,7 +728,16 @@ impl<const D: usize> MdEngine<D> {
     /// Scans the given cells for the earliest collision of `p` (up to date) before `best`
     /// (relative time). Returns the improved `(best, partner)`.
     #[inline]
-    fn scan(&self, p: usize, layer: Option<(usize, i32)>, mut best: f64, mut partner: u32) -> (f64, u32) {
+    fn scan(&self, p: usize, layer: Option<(usize, i32)>, best: f64, partner: u32) -> (f64, u32) {
+        if branchless_pair_tests(D, self.mixture.phi) {
+            self.scan_cells::<true>(p, layer, best, partner)
+        } else {
+            self.scan_cells::<false>(p, layer, best, partner)
+        }
+    }
+
+    #[inline(never)]
+    fn scan_cells<const BRANCHLESS: bool>(&self, p: usize, layer: Option<(usize, i32)>, mut best: f64, mut partner: u32) -> (f64, u32) {
         let me = self.particles[p];
         let s = self.mixture.species();
         let row = me.species as usize * s;
@@ -702,7 +754,7 @@ impl<const D: usize> MdEngine<D> {
                         r[k] = me.pos[k] - (other.pos[k] + other.vel[k] * dt) - shift[k];
                         v[k] = me.vel[k] - other.vel[k];
                     }
-                    Self::pair_test(&r, &v, self.sigma2[row + other.species as usize], q, &mut best, &mut partner);
+                    Self::pair_test::<BRANCHLESS>(&r, &v, self.sigma2[row + other.species as usize], q, &mut best, &mut partner);
                 }
                 q = next;
             }
@@ -727,7 +779,7 @@ impl<const D: usize> MdEngine<D> {
                 r[k] = minimum_image(me.pos[k] - (other.pos[k] + other.vel[k] * dt), self.box_len);
                 v[k] = me.vel[k] - other.vel[k];
             }
-            Self::pair_test(&r, &v, self.sigma2[row + other.species as usize], q, &mut best, &mut partner);
+            Self::pair_test::<false>(&r, &v, self.sigma2[row + other.species as usize], q, &mut best, &mut partner);
         }
         (best, partner)
     }
