@@ -94,7 +94,7 @@ pub fn auto_cells_per_particle(dim: usize, phi: f64) -> f64 {
 }
 
 /// Whether cell scans test candidates without branches (same decisions; see
-/// [`MdEngine::pair_test`]). Measured (md_smoke, N = 10⁴): faster for spheres on cells at every
+/// `MdEngine::pair_test`). Measured (md_smoke, N = 10⁴): faster for spheres on cells at every
 /// φ (+10% at φ = 0.002, +7% at 0.3) and for disks below φ ≈ 0.15 (+13% at 0.002, +4% at 0.1),
 /// slower for denser disks (−5% at 0.2, −6% at 0.3), where the lower bound `(r²−σ²)/(−2b)`
 /// against a nearby earliest collision rejects most candidates before the square root.
@@ -1379,5 +1379,60 @@ impl<const D: usize> MdEngine<D> {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// The branch-free pair test makes exactly the decisions of the branching one (the engine
+    /// picks either by density, and trajectories must not depend on the pick): random pairs
+    /// near contact, approaching and receding, overlapping, grazing, and tangential to
+    /// rounding, against infinite, finite and zero best times with tied partners.
+    fn branchless_pair_test_decides_as_the_branching_one<const D: usize>(seed: u64) {
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+        let mut hits = 0;
+        for case in 0..200_000 {
+            let sigma2 = 0.25 + rng.random::<f64>();
+            let scale = 3.0 * rng.random::<f64>();
+            let mut r: [f64; D] = std::array::from_fn(|_| scale * (2.0 * rng.random::<f64>() - 1.0));
+            let mut v: [f64; D] = std::array::from_fn(|_| 2.0 * rng.random::<f64>() - 1.0);
+            match case % 5 {
+                // Exactly tangential velocity (b = 0) and at rest.
+                0 => {
+                    v[0] = 0.0;
+                    r[1..].iter_mut().for_each(|x| *x = 0.0);
+                }
+                1 => v = [0.0; D],
+                _ => {}
+            }
+            let best0 = match case % 4 {
+                0 => f64::INFINITY,
+                1 => 0.0,
+                _ => 5.0 * rng.random::<f64>(),
+            };
+            let partner0 = if best0.is_finite() { rng.random_range(0..10u32) } else { NONE };
+            let q = rng.random_range(0..10u32);
+            let (mut best_a, mut partner_a) = (best0, partner0);
+            let (mut best_b, mut partner_b) = (best0, partner0);
+            MdEngine::<D>::pair_test::<false>(&r, &v, sigma2, q, &mut best_a, &mut partner_a);
+            MdEngine::<D>::pair_test::<true>(&r, &v, sigma2, q, &mut best_b, &mut partner_b);
+            assert_eq!((best_a.to_bits(), partner_a), (best_b.to_bits(), partner_b), "case {case}: r {r:?} v {v:?}");
+            hits += (partner_a != partner0) as usize;
+        }
+        // The cases exercise the hit branch, not only rejections.
+        assert!(hits > 10_000, "only {hits} hits");
+    }
+
+    #[test]
+    fn branchless_pair_test_decides_as_the_branching_one_disks() {
+        branchless_pair_test_decides_as_the_branching_one::<2>(1);
+    }
+
+    #[test]
+    fn branchless_pair_test_decides_as_the_branching_one_spheres() {
+        branchless_pair_test_decides_as_the_branching_one::<3>(2);
     }
 }
