@@ -20,6 +20,8 @@
 //! * Collision prediction rejects before any square root: `b = r·v ≥ 0` (receding), the lower
 //!   bound `t ≥ (r²−σ²)/(−2b)` against the best time so far, and a negative discriminant.
 //!   An approaching pair found at or inside contact collides at once (never in the past).
+//!   Cell scans of spheres and of dilute disks evaluate the same tests as one branch-free
+//!   condition (same decisions; see [`branchless_pair_tests`]).
 //! * Times are re-based (all clocks and keys shifted by the current time) every few `N` events,
 //!   so that `t − t_p` keeps full precision over arbitrarily long runs.
 
