@@ -6,11 +6,12 @@ use deltamix_core::md::{Md, MdConfig};
 use deltamix_core::mixture::Mixture;
 use std::time::Instant;
 
-/// User CPU seconds of this process (from /proc/self/stat, 10 ms resolution).
+/// CPU seconds of this process, user and system (from /proc/self/stat, 10 ms resolution):
+/// page faults and zeroing of fresh memory are part of the cost.
 fn cpu_seconds() -> f64 {
     let stat = std::fs::read_to_string("/proc/self/stat").unwrap();
     let fields: Vec<&str> = stat.rsplit(')').next().unwrap().split_whitespace().collect();
-    fields[11].parse::<f64>().unwrap() / 100.0
+    (fields[11].parse::<f64>().unwrap() + fields[12].parse::<f64>().unwrap()) / 100.0
 }
 
 fn main() {

@@ -444,6 +444,7 @@ impl<const D: usize> MdEngine<D> {
             ids,
             lists,
             scratch: Vec::new(),
+            spare: super::engine::Spare(Vec::new()),
         })
     }
 }

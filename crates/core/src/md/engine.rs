@@ -400,6 +400,21 @@ pub struct MdEngine<const D: usize> {
     pub(crate) lists: NeighbourLists<D>,
     /// Reused buffer of a list rebuild (always empty between events).
     pub(crate) scratch: Vec<u32>,
+    /// The previous particle array, reused by the next renumbering.
+    pub(crate) spare: Spare<Particle<D>>,
+}
+
+/// A buffer kept only to be reused (its contents mean nothing): a renumbering permutes the
+/// particles into it and swaps, instead of allocating (and the kernel zeroing, and backing
+/// with huge pages) a fresh array every time, which cost as much system time as the
+/// renumbering itself at N = 10⁶. Ignored by equality and checkpoints.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Spare<T>(pub Vec<T>);
+
+impl<T> PartialEq for Spare<T> {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 
@@ -496,6 +511,7 @@ impl<const D: usize> MdEngine<D> {
             ids: (0..n as u32).collect(),
             lists,
             scratch: Vec::new(),
+            spare: Spare(Vec::new()),
         };
         for p in 0..n {
             let coord = engine.grid.coord_of(&engine.particles[p].pos);
@@ -1033,8 +1049,12 @@ impl<const D: usize> MdEngine<D> {
         }
         self.lists.renumber(&order, &new_of);
         let map = |q: u32| if q == NONE { NONE } else { new_of[q as usize] };
-        let mut particles = huge_page_vec(n);
-        let mut ids = huge_page_vec(n);
+        let mut particles = std::mem::take(&mut self.spare.0);
+        if particles.capacity() < n {
+            particles = huge_page_vec(n);
+        }
+        particles.clear();
+        let mut ids = Vec::with_capacity(n);
         for &old in &order {
             let o = old as usize;
             let mut particle = self.particles[o];
@@ -1047,7 +1067,7 @@ impl<const D: usize> MdEngine<D> {
         for head in &mut self.grid.head {
             *head = map(*head);
         }
-        self.particles = particles;
+        self.spare.0 = std::mem::replace(&mut self.particles, particles);
         self.ids = ids;
         // Equal keys are ordered by owner: the calendar is rebuilt under the new numbering (and
         // after a re-basing, from the shifted keys).

@@ -34,6 +34,8 @@ pub(crate) struct NeighbourLists<const D: usize> {
     /// `entries[p·capacity .. p·capacity + len[p]]`: the neighbours of `p`.
     pub entries: Vec<u32>,
     pub len: Vec<u32>,
+    /// The previous entry array, reused by the next renumbering (see `engine::Spare`).
+    pub spare: super::engine::Spare<u32>,
 }
 
 impl<const D: usize> NeighbourLists<D> {
@@ -48,12 +50,13 @@ impl<const D: usize> NeighbourLists<D> {
             capacity: 16,
             entries: vec![NONE; 16 * n],
             len: vec![0; n],
+            spare: super::engine::Spare(Vec::new()),
         }
     }
 
     /// No lists: the engine runs on cell crossings.
     pub fn none() -> Self {
-        NeighbourLists { shell: 0.0, half_shell2: 0.0, cutoff2: Vec::new(), centre: Vec::new(), capacity: 0, entries: Vec::new(), len: Vec::new() }
+        NeighbourLists { shell: 0.0, half_shell2: 0.0, cutoff2: Vec::new(), centre: Vec::new(), capacity: 0, entries: Vec::new(), len: Vec::new(), spare: super::engine::Spare(Vec::new()) }
     }
 
     #[inline(always)]
@@ -106,7 +109,11 @@ impl<const D: usize> NeighbourLists<D> {
             return;
         }
         let cap = self.capacity;
-        let mut entries = huge_page_vec(self.entries.len());
+        let mut entries = std::mem::take(&mut self.spare.0);
+        if entries.capacity() < self.entries.len() {
+            entries = huge_page_vec(self.entries.len());
+        }
+        entries.clear();
         entries.resize(self.entries.len(), NONE);
         let mut len = huge_page_vec(order.len());
         let mut centre = huge_page_vec(order.len());
@@ -118,7 +125,7 @@ impl<const D: usize> NeighbourLists<D> {
             len.push(self.len[o]);
             centre.push(self.centre[o]);
         }
-        self.entries = entries;
+        self.spare.0 = std::mem::replace(&mut self.entries, entries);
         self.len = len;
         self.centre = centre;
     }
