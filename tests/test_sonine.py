@@ -332,7 +332,8 @@ def test_equal_sizes_equimolar_steady_state_does_not_depend_on_phi(builder):
         np.testing.assert_allclose(state.kurtosis, reference.kurtosis, rtol=1e-9)
 
 
-def test_relabelling_species_permutes_the_results():
+@pytest.mark.parametrize("sonine_order", [1, 2])
+def test_relabelling_species_permutes_the_results(sonine_order):
     rng = np.random.default_rng(8)
     for dim in (2, 3):
         masses, diameters = rng.uniform(0.3, 5, 3), rng.uniform(0.5, 2, 3)
@@ -343,10 +344,12 @@ def test_relabelling_species_permutes_the_results():
         system = System(masses, diameters, fractions, dim=dim, phi=0.15, alpha=alpha, delta=delta)
         permuted = System(masses[order], diameters[order], fractions[order], dim=dim, phi=0.15,
                           alpha=alpha[np.ix_(order, order)], delta=delta[np.ix_(order, order)])
-        a, b = sonine.steady_state(system), sonine.steady_state(permuted)
+        a, b = sonine.steady_state(system, order=sonine_order), sonine.steady_state(permuted, order=sonine_order)
         assert a.T_star == pytest.approx(b.T_star, rel=1e-10)
         np.testing.assert_allclose(a.gamma[order], b.gamma, rtol=1e-10)
         np.testing.assert_allclose(a.kurtosis[order], b.kurtosis, rtol=1e-9, atol=1e-12)
+        if sonine_order == 2:
+            np.testing.assert_allclose(a.a3[order], b.a3, rtol=1e-9, atol=1e-12)
 
 
 def test_kurtoses_vanish_in_the_elastic_limit():

@@ -307,24 +307,6 @@ def test_second_order_case_two_has_equal_temperatures_and_coefficients(lam, alph
     assert state.a3[0] == pytest.approx(state.a3[1], abs=1e-12)
 
 
-def test_second_order_relabelling_species_permutes_the_results():
-    rng = np.random.default_rng(8)
-    for dim in (2, 3):
-        masses, diameters = rng.uniform(0.3, 5, 3), rng.uniform(0.5, 2, 3)
-        fractions = rng.dirichlet(np.ones(3))
-        alpha = rng.uniform(0.5, 1.0, (3, 3)); alpha = np.minimum(alpha, alpha.T)
-        delta = rng.uniform(0.0, 3.0, (3, 3)); delta = delta + delta.T
-        order = [2, 0, 1]
-        system = System(masses, diameters, fractions, dim=dim, phi=0.15, alpha=alpha, delta=delta)
-        permuted = System(masses[order], diameters[order], fractions[order], dim=dim, phi=0.15,
-                          alpha=alpha[np.ix_(order, order)], delta=delta[np.ix_(order, order)])
-        a, b = sonine.steady_state(system, order=2), sonine.steady_state(permuted, order=2)
-        assert a.T_star == pytest.approx(b.T_star, rel=1e-10)
-        np.testing.assert_allclose(a.gamma[order], b.gamma, rtol=1e-10)
-        np.testing.assert_allclose(a.kurtosis[order], b.kurtosis, rtol=1e-9, atol=1e-12)
-        np.testing.assert_allclose(a.a3[order], b.a3, rtol=1e-9, atol=1e-12)
-
-
 def test_second_order_coefficients_vanish_in_the_elastic_limit():
     previous = None
     for alpha in (0.9, 0.99, 0.999):
