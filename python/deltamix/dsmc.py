@@ -209,6 +209,12 @@ def run(
             f"the collision rate vanished after {engine.collisions} of {total} collisions "
             "(the gas cooled until its velocities underflowed; an undriven mixture has no steady state)"
         )
+    if stop == "oversampled":
+        raise RuntimeError(
+            f"the time per collision grew without bound after {engine.collisions} of {total} collisions: "
+            f"sampling every {sample_interval:g} time units took over 100 samples per collision per particle "
+            "(the gas cools with no steady state); give a longer sample_interval, or drive the gas (delta > 0)"
+        )
 
     chunks.append(engine.take_samples())
     series = TimeSeries(
@@ -359,6 +365,6 @@ def command_dsmc(args) -> int:
             _table,
             lambda result: "; the averages above cover what was done",
         )
-    except RuntimeError as error:  # the collision rate vanished (see run): no result
+    except RuntimeError as error:  # the collision rate vanished or the run oversampled (see run): no result
         sys.stderr.write(f"deltamix dsmc: {error}\n")
         return EXIT_NO_RESULT

@@ -170,7 +170,19 @@ pub enum Stop {
     /// The candidate rate vanished or stopped being finite (e.g. every velocity underflowed in
     /// an undriven cooling gas): nothing more can happen.
     Stalled,
+    /// More than [`MAX_SAMPLES_PER_COLLISION`] samples per collision per particle have piled up
+    /// since the samples were last taken: the time per collision has grown without bound (a
+    /// gas cooling with no steady state), and sampling at a fixed time interval would take
+    /// ever more samples — memory without limit — for ever fewer collisions.
+    Oversampled,
 }
+
+/// Samples per collision per particle beyond which [`Dsmc::advance`] stops with
+/// [`Stop::Oversampled`] (plus a floor of [`OVERSAMPLING_FLOOR`] samples). The default
+/// interval, half a mean free time at the start, gives about 2; a run started 100 times hotter
+/// than its steady state reaches about 20.
+pub const MAX_SAMPLES_PER_COLLISION: u64 = 100;
+pub const OVERSAMPLING_FLOOR: u64 = 10_000;
 
 /// The time series measured so far (row-major flat arrays).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -578,6 +590,8 @@ pub struct DsmcEngine<const D: usize> {
     next_sample: u64,
     next_sample_time: f64,
     samples: Samples,
+    /// Collisions done when the samples were last taken.
+    collisions_at_take: u64,
     histogram_bins: usize,
     histogram_max_speed: f64,
     histogram_from_collisions: u64,
@@ -948,6 +962,7 @@ impl<const D: usize> DsmcEngine<D> {
             sample_interval: config.sample_interval,
             next_sample: 0,
             next_sample_time: 0.0,
+            collisions_at_take: 0,
             samples: Samples::default(),
             histogram_bins: config.histogram_bins,
             histogram_max_speed: config.histogram_max_speed,
@@ -1099,6 +1114,11 @@ impl<const D: usize> DsmcEngine<D> {
             }
             let event_time = self.next_event_time();
             if self.next_sample_time <= event_time && self.next_sample_time <= time_limit {
+                let collisions = self.total_collisions - self.collisions_at_take;
+                let allowed = OVERSAMPLING_FLOOR + MAX_SAMPLES_PER_COLLISION * 2 * collisions / self.velocities.len() as u64;
+                if self.samples.time.len() as u64 >= allowed {
+                    return Stop::Oversampled;
+                }
                 self.sample();
                 continue;
             }
@@ -1429,7 +1449,10 @@ impl Dsmc {
 
     /// Hands over the samples recorded so far and starts a new list.
     pub fn take_samples(&mut self) -> Samples {
-        both!(self, e => std::mem::take(&mut e.samples))
+        both!(self, e => {
+            e.collisions_at_take = e.total_collisions;
+            std::mem::take(&mut e.samples)
+        })
     }
 
     pub fn speed_histograms(&self) -> SpeedHistograms {

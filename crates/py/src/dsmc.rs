@@ -65,7 +65,8 @@ impl PyDsmc {
     /// after `time_limit`, in chunks of `chunk` collisions without the GIL; between chunks a
     /// pending signal is handled (Ctrl-C stops the run there: the run stays valid and can be
     /// continued). Returns `(stop, interrupted)` with `stop` one of "collisions", "time",
-    /// "stalled" (no collision can happen any more) or "interrupted".
+    /// "stalled" (no collision can happen any more), "oversampled" (the time per collision grew
+    /// without bound: see `Stop::Oversampled`) or "interrupted".
     #[pyo3(signature = (collision_limit, time_limit=f64::INFINITY, chunk=1 << 20))]
     fn advance(&mut self, py: Python<'_>, collision_limit: u64, time_limit: f64, chunk: u64) -> PyResult<(String, bool)> {
         let chunk = chunk.max(1);
@@ -76,6 +77,7 @@ impl PyDsmc {
             match stop {
                 Stop::Time => return Ok(("time".into(), false)),
                 Stop::Stalled => return Ok(("stalled".into(), false)),
+                Stop::Oversampled => return Ok(("oversampled".into(), false)),
                 Stop::Collisions if target >= collision_limit => return Ok(("collisions".into(), false)),
                 Stop::Collisions => {
                     if py.check_signals().is_err() {
