@@ -288,6 +288,24 @@ def test_cli_md_ctrl_c_writes_the_checkpoint_and_reports(tmp_path):
     sim.check_invariants()
 
 
+def test_a_gas_cooling_without_steady_state_stops_with_the_reason_instead_of_sampling_without_end(tmp_path):
+    # Δ = 0, α = 0.5: Haff cooling, the time per collision grows geometrically with the
+    # collisions, so samples at a fixed time interval would pile up without bound. The run stops
+    # once more than 100 samples per collision per particle are held, and writes nothing.
+    system = System([1.0], [1.0], [1.0], dim=2, phi=0.01, alpha=0.5, delta=0.0)
+    with pytest.raises(RuntimeError, match="time per collision grew without bound"):
+        md.run(system, 200, 20_000, seed=3)
+    toml, checkpoint = tmp_path / "cooling.toml", tmp_path / "c.ckpt"
+    system.save(toml)
+    completed = _cli("md", str(toml), "--particles", "200", "--collisions-per-particle", "20000", "--json",
+                     "--checkpoint", str(checkpoint))
+    assert completed.returncode == 1 and completed.stdout == "" and not checkpoint.exists()
+    assert completed.stderr.count("\n") == 1 and "time per collision grew without bound" in completed.stderr
+    # The same gas driven (Δ > 0) runs as long without tripping it.
+    driven = md.run(System([1.0], [1.0], [1.0], dim=2, phi=0.01, alpha=0.5, delta=1.0), 200, 200, seed=3)
+    assert driven.collisions == 20_000
+
+
 # -- long validations ---------------------------------------------------------------------------------
 
 

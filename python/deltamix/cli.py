@@ -102,14 +102,19 @@ def run_simulation(args, simulate: Callable[[], "SimulationResult"],
                    table: Callable[["SimulationResult"], str],
                    interruption: Callable[["SimulationResult"], str]) -> int:
     """Runs the simulation command ``args.command``: ``simulate()`` gives its result, a ValueError
-    from it (bad parameters, refused before anything is written) is a UsageError. The result goes
-    to stdout as one JSON object (``--json``) or as ``table(result)``; an interrupted run adds one
-    line on stderr, ``interrupted after N collisions`` followed by ``interruption(result)``, and
-    exits with EXIT_INTERRUPTED."""
+    from it (bad parameters, refused before anything is written) is a UsageError, a RuntimeError
+    (the run cannot give a result: the collision rate vanished, or the time per collision grew
+    without bound) one line on stderr and EXIT_NO_RESULT. The result goes to stdout as one JSON
+    object (``--json``) or as ``table(result)``; an interrupted run adds one line on stderr,
+    ``interrupted after N collisions`` followed by ``interruption(result)``, and exits with
+    EXIT_INTERRUPTED."""
     try:
         result = simulate()
     except ValueError as error:
         raise UsageError(str(error)) from None
+    except RuntimeError as error:
+        sys.stderr.write(f"deltamix {args.command}: {error}\n")
+        return EXIT_NO_RESULT
     print(result.to_json() if args.json else table(result))
     if result.interrupted:
         sys.stderr.write(f"deltamix {args.command}: interrupted after {result.collisions} collisions"

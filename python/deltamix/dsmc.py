@@ -354,17 +354,13 @@ def _table(result: SimulationResult) -> str:
 
 
 def command_dsmc(args) -> int:
-    from .cli import EXIT_NO_RESULT, load_system, run_simulation
+    from .cli import load_system, run_simulation
 
     system = load_system(args.system)
-    try:
-        return run_simulation(
-            args,
-            lambda: run(system, args.particles, args.collisions_per_particle, seed=args.seed,
-                        progress=sys.stderr.isatty()),
-            _table,
-            lambda result: "; the averages above cover what was done",
-        )
-    except RuntimeError as error:  # the collision rate vanished or the run oversampled (see run): no result
-        sys.stderr.write(f"deltamix dsmc: {error}\n")
-        return EXIT_NO_RESULT
+    return run_simulation(
+        args,
+        lambda: run(system, args.particles, args.collisions_per_particle, seed=args.seed,
+                    progress=sys.stderr.isatty()),
+        _table,
+        lambda result: "; the averages above cover what was done",
+    )

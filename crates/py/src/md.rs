@@ -128,6 +128,15 @@ impl MdSimulation {
             if outcome.frozen {
                 return Ok((done, true));
             }
+            if outcome.oversampled {
+                return Err(PyRuntimeError::new_err(format!(
+                    "the time per collision grew without bound after {} collisions: sampling every {:.6} time units took over 100 \
+                     samples per collision per particle (the gas cools with no steady state); give a longer sample_interval, \
+                     or drive the gas (delta > 0)",
+                    self.engine.collisions(),
+                    self.engine.config().sample_interval
+                )));
+            }
             if done >= target || outcome.events < CHUNK_EVENTS {
                 return Ok((done, false));
             }

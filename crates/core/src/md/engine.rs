@@ -368,7 +368,18 @@ pub struct RunOutcome {
     pub events: u64,
     /// True when the calendar is empty (every particle at rest): nothing more can happen.
     pub frozen: bool,
+    /// True when the run stopped because more than [`MAX_SAMPLES_PER_COLLISION`] samples per
+    /// collision per particle (plus [`OVERSAMPLING_FLOOR`]) were taken: the time per collision
+    /// has grown without bound (a gas cooling with no steady state), and sampling at a fixed
+    /// time interval would take ever more samples — memory without limit — for ever fewer
+    /// collisions.
+    pub oversampled: bool,
 }
+
+/// See [`RunOutcome::oversampled`]. The default interval, a fraction of the mean free time at
+/// the start, gives a few samples per collision per particle in a steady state.
+pub const MAX_SAMPLES_PER_COLLISION: u64 = 100;
+pub const OVERSAMPLING_FLOOR: u64 = 10_000;
 
 /// Event-driven MD of a Δ-model mixture of hard disks (`D = 2`) or spheres (`D = 3`).
 #[derive(Clone, Debug, PartialEq)]
@@ -1084,6 +1095,7 @@ impl<const D: usize> MdEngine<D> {
         let (start_collisions, start_events) = (self.collisions, self.events);
         let rebase_every = (REBASE_EVERY_N * self.particles.len() as u64).max(1024);
         let mut frozen = false;
+        let mut oversampled = false;
         let mut seen_loads = u64::MAX;
         loop {
             if self.collisions >= target || self.events - start_events >= max_events {
@@ -1102,6 +1114,11 @@ impl<const D: usize> MdEngine<D> {
             }
             let sample_time = self.measurements.next_sample_time(self.origin);
             if sample_time <= time && sample_time <= stop {
+                let allowed = OVERSAMPLING_FLOOR + MAX_SAMPLES_PER_COLLISION * 2 * self.collisions / self.particles.len() as u64;
+                if self.measurements.taken >= allowed {
+                    oversampled = true;
+                    break;
+                }
                 self.now = sample_time;
                 self.take_sample();
                 continue;
@@ -1124,7 +1141,7 @@ impl<const D: usize> MdEngine<D> {
                 self.rebase();
             }
         }
-        RunOutcome { collisions: self.collisions - start_collisions, events: self.events - start_events, frozen }
+        RunOutcome { collisions: self.collisions - start_collisions, events: self.events - start_events, frozen, oversampled }
     }
 
     /// Prefetching (hints only: never changes a result). Events come in calendar buckets of
