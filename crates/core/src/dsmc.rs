@@ -170,19 +170,11 @@ pub enum Stop {
     /// The candidate rate vanished or stopped being finite (e.g. every velocity underflowed in
     /// an undriven cooling gas): nothing more can happen.
     Stalled,
-    /// More than [`MAX_SAMPLES_PER_COLLISION`] samples per collision per particle have piled up
-    /// since the samples were last taken: the time per collision has grown without bound (a
-    /// gas cooling with no steady state), and sampling at a fixed time interval would take
-    /// ever more samples — memory without limit — for ever fewer collisions.
+    /// Too many samples per collision have piled up since the samples were last taken (see
+    /// [`crate::observables::oversampled`]): the gas cools with no steady state.
     Oversampled,
 }
 
-/// Samples per collision per particle beyond which [`Dsmc::advance`] stops with
-/// [`Stop::Oversampled`] (plus a floor of [`OVERSAMPLING_FLOOR`] samples). The default
-/// interval, half a mean free time at the start, gives about 2; a run started 100 times hotter
-/// than its steady state reaches about 20.
-pub const MAX_SAMPLES_PER_COLLISION: u64 = 100;
-pub const OVERSAMPLING_FLOOR: u64 = 10_000;
 
 /// The time series measured so far (row-major flat arrays).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -1115,8 +1107,7 @@ impl<const D: usize> DsmcEngine<D> {
             let event_time = self.next_event_time();
             if self.next_sample_time <= event_time && self.next_sample_time <= time_limit {
                 let collisions = self.total_collisions - self.collisions_at_take;
-                let allowed = OVERSAMPLING_FLOOR + MAX_SAMPLES_PER_COLLISION * 2 * collisions / self.velocities.len() as u64;
-                if self.samples.time.len() as u64 >= allowed {
+                if crate::observables::oversampled(self.samples.time.len() as u64, collisions, self.velocities.len()) {
                     return Stop::Oversampled;
                 }
                 self.sample();

@@ -64,3 +64,17 @@ impl SpeciesMoments {
         (0..self.count.len()).map(|i| self.count[i] as f64 / total as f64 * partial[i]).sum()
     }
 }
+
+/// Samples per collision per particle (above a floor of 10 000) beyond which DSMC and MD stop a
+/// run: the time per collision has then grown without bound (a gas cooling with no steady
+/// state), and sampling at a fixed time interval would take ever more samples — memory without
+/// limit — for ever fewer collisions. The default intervals, a fraction of the mean free time at
+/// the start, give a few per collision per particle in a steady state; a run started 100 times
+/// hotter than its steady state reaches about 20.
+pub const MAX_SAMPLES_PER_COLLISION: u64 = 100;
+
+/// True when `samples` taken over `collisions` pair collisions of `particles` particles exceed
+/// [`MAX_SAMPLES_PER_COLLISION`] per collision per particle plus 10 000.
+pub fn oversampled(samples: u64, collisions: u64, particles: usize) -> bool {
+    samples >= 10_000 + MAX_SAMPLES_PER_COLLISION * 2 * collisions / particles.max(1) as u64
+}

@@ -368,18 +368,11 @@ pub struct RunOutcome {
     pub events: u64,
     /// True when the calendar is empty (every particle at rest): nothing more can happen.
     pub frozen: bool,
-    /// True when the run stopped because more than [`MAX_SAMPLES_PER_COLLISION`] samples per
-    /// collision per particle (plus [`OVERSAMPLING_FLOOR`]) were taken: the time per collision
-    /// has grown without bound (a gas cooling with no steady state), and sampling at a fixed
-    /// time interval would take ever more samples — memory without limit — for ever fewer
-    /// collisions.
+    /// True when the run stopped because too many samples per collision were taken (see
+    /// [`crate::observables::oversampled`]): the gas cools with no steady state.
     pub oversampled: bool,
 }
 
-/// See [`RunOutcome::oversampled`]. The default interval, a fraction of the mean free time at
-/// the start, gives a few samples per collision per particle in a steady state.
-pub const MAX_SAMPLES_PER_COLLISION: u64 = 100;
-pub const OVERSAMPLING_FLOOR: u64 = 10_000;
 
 /// Event-driven MD of a Δ-model mixture of hard disks (`D = 2`) or spheres (`D = 3`).
 #[derive(Clone, Debug, PartialEq)]
@@ -1114,8 +1107,7 @@ impl<const D: usize> MdEngine<D> {
             }
             let sample_time = self.measurements.next_sample_time(self.origin);
             if sample_time <= time && sample_time <= stop {
-                let allowed = OVERSAMPLING_FLOOR + MAX_SAMPLES_PER_COLLISION * 2 * self.collisions / self.particles.len() as u64;
-                if self.measurements.taken >= allowed {
+                if crate::observables::oversampled(self.measurements.taken, self.collisions, self.particles.len()) {
                     oversampled = true;
                     break;
                 }
