@@ -135,6 +135,7 @@ impl Calendar {
             record.slot = NONE;
             self.update(p, time);
         }
+        self.loads += 1;
     }
 
     #[inline(always)]
@@ -155,12 +156,19 @@ impl Calendar {
         (entry.time, entry.owner as usize)
     }
 
-    /// The particles filed in the bucket `ahead` buckets after the current one (some
-    /// superseded): the events after the current bucket's, for prefetching.
+    /// The `i`-th particle filed in the bucket `ahead` buckets after the current one (some
+    /// entries superseded), `None` past the end; the bucket lists change only when the
+    /// calendar moves on (keys are staged until then).
     #[inline(always)]
-    pub fn owners_ahead(&self, ahead: u64) -> impl Iterator<Item = usize> + '_ {
+    pub fn owner_ahead(&self, ahead: u64, i: usize) -> Option<usize> {
         let index = ((self.current + ahead) as usize) & (self.ring.len() - 1);
-        self.ring[index].iter().map(|pending| pending.owner as usize)
+        self.ring[index].get(i).map(|pending| pending.owner as usize)
+    }
+
+    /// Entries filed in the bucket `ahead` buckets after the current one.
+    #[inline(always)]
+    pub fn filed_ahead(&self, ahead: u64) -> usize {
+        self.ring[((self.current + ahead) as usize) & (self.ring.len() - 1)].len()
     }
 
     /// Asks for the line an update of `p`'s key reads first.

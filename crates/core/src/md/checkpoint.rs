@@ -7,7 +7,7 @@
 //! one, so that continuing it is bit-identical to never having stopped.
 
 use super::calendar::Calendar;
-use super::engine::{Grid, MdConfig, MdEngine, MdError, Particle, Placement, Prediction};
+use super::engine::{huge_page_vec, Grid, MdConfig, MdEngine, MdError, Particle, Placement, Prediction};
 use super::measure::{HistogramSnapshot, Measurements, PairHistograms, Series};
 use super::neighbours::NeighbourLists;
 use crate::mixture::Mixture;
@@ -414,6 +414,9 @@ impl<const D: usize> MdEngine<D> {
             particle.coord = coord[k];
         }
         let calendar = Calendar::new(&predictions.iter().map(|e| e.key()).collect::<Vec<f64>>());
+        // Backed by huge pages, as a fresh engine's grid.
+        let mut backed_head = huge_page_vec(head.len());
+        backed_head.extend_from_slice(&head);
         Ok(MdEngine {
             mixture,
             config,
@@ -421,7 +424,7 @@ impl<const D: usize> MdEngine<D> {
             sigma2,
             box_len,
             particles,
-            grid: Grid { n: grid_n, len: grid_len, head },
+            grid: Grid { n: grid_n, len: grid_len, head: backed_head },
             calendar,
             now,
             origin,
@@ -445,6 +448,7 @@ impl<const D: usize> MdEngine<D> {
             lists,
             scratch: Vec::new(),
             spare: super::engine::Spare(Vec::new()),
+            pipeline: super::engine::Pipeline::default(),
         })
     }
 }

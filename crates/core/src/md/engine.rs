@@ -406,7 +406,34 @@ pub struct MdEngine<const D: usize> {
     pub(crate) scratch: Vec<u32>,
     /// The previous particle array, reused by the next renumbering.
     pub(crate) spare: Spare<Particle<D>>,
+    /// Where the prefetch pipeline stands in the buckets ahead.
+    pub(crate) pipeline: Pipeline,
 }
+
+/// The prefetch pipeline's cursors (hints only: ignored by equality and checkpoints). Stage
+/// `k` works on the bucket `ahead[k]` after the current one, `per_event[k]` of its entries
+/// per event, so that every stage is done `SPREAD` events into a bucket of ~16.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Pipeline {
+    cursor: [usize; STAGES],
+    per_event: [usize; STAGES],
+    ahead: [u64; STAGES],
+}
+
+impl PartialEq for Pipeline {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+const STAGES: usize = 2;
+/// Buckets ahead of the current one each stage works on, with cells and with neighbour lists
+/// (whose second stage asks for ~15 lines per particle, which should not sit in the caches
+/// long before use): measured +11% against the other choice at N = 3·10⁵ (spheres, φ = 0.45)
+/// and +2% at 10⁶ (disks, φ = 0.3).
+const AHEAD_CELLS: [u64; STAGES] = [3, 2];
+const AHEAD_LISTS: [u64; STAGES] = [2, 1];
+const SPREAD: usize = 8;
 
 /// A buffer kept only to be reused (its contents mean nothing): a renumbering permutes the
 /// particles into it and swaps, instead of allocating (and the kernel zeroing, and backing
@@ -440,6 +467,13 @@ fn minimum_image(x: f64, box_len: f64) -> f64 {
 pub(crate) fn huge_page_vec<T>(n: usize) -> Vec<T> {
     let mut vec = Vec::with_capacity(n);
     crate::memory::advise_huge_pages(vec.spare_capacity_mut());
+    vec
+}
+
+/// `n` copies of `value`, backed by huge pages when large (see [`huge_page_vec`]).
+pub(crate) fn huge_page_filled<T: Clone>(n: usize, value: T) -> Vec<T> {
+    let mut vec = huge_page_vec(n);
+    vec.resize(n, value);
     vec
 }
 
@@ -494,7 +528,7 @@ impl<const D: usize> MdEngine<D> {
         } else {
             (NeighbourLists::none(), grid_n)
         };
-        let grid = Grid { n: grid_n, len: box_len / grid_n as f64, head: vec![NONE; grid_n.pow(D as u32)] };
+        let grid = Grid { n: grid_n, len: box_len / grid_n as f64, head: huge_page_filled(grid_n.pow(D as u32), NONE) };
         let measurements = Measurements::new(mixture, &config, box_len, n);
         let mut engine = MdEngine {
             mixture: mixture.clone(),
@@ -516,6 +550,7 @@ impl<const D: usize> MdEngine<D> {
             lists,
             scratch: Vec::new(),
             spare: Spare(Vec::new()),
+            pipeline: Pipeline::default(),
         };
         for p in 0..n {
             let coord = engine.grid.coord_of(&engine.particles[p].pos);
@@ -999,6 +1034,14 @@ impl<const D: usize> MdEngine<D> {
             }
             self.advance(q);
             self.collide(p, q);
+            if !self.lists.enabled() {
+                // `q`'s first candidates are asked for while `p` scans (their neighbourhoods
+                // overlap only in part): +3% at N = 10⁶.
+                self.grid.for_each_neighbour(&self.particles[q].coord, self.box_len, None, |cell, _| {
+                    let first = self.grid.head[cell];
+                    prefetch(&self.particles[if first == NONE { q } else { first as usize }]);
+                });
+            }
             for x in [p, q] {
                 self.predict_move(x);
                 self.predict_collision_full(x);
@@ -1098,8 +1141,13 @@ impl<const D: usize> MdEngine<D> {
             let (time, p) = self.calendar.top();
             if self.calendar.loads != seen_loads {
                 seen_loads = self.calendar.loads;
-                self.prefetch_ahead();
+                self.pipeline.ahead = if self.lists.enabled() { AHEAD_LISTS } else { AHEAD_CELLS };
+                for k in 0..STAGES {
+                    self.pipeline.cursor[k] = 0;
+                    self.pipeline.per_event[k] = self.calendar.filed_ahead(self.pipeline.ahead[k]).div_ceil(SPREAD);
+                }
             }
+            self.prefetch_step();
             if time == f64::INFINITY && stop == f64::INFINITY {
                 // Nothing can ever happen (all particles at rest) and no time limit: stop.
                 frozen = true;
@@ -1136,37 +1184,58 @@ impl<const D: usize> MdEngine<D> {
         RunOutcome { collisions: self.collisions - start_collisions, events: self.events - start_events, frozen, oversampled }
     }
 
-    /// Prefetching (hints only: never changes a result). Events come in calendar buckets of
-    /// about 16; at the load of bucket `b` the particles filed in bucket `b + 2` get their
-    /// records asked for, and those of bucket `b + 1` (whose records have arrived meanwhile)
-    /// their partners' records and their candidates': the cell heads of their neighbourhood or
-    /// their listed particles. Once the state outgrows the caches this overlaps the misses of
-    /// ~30 coming events instead of taking them one by one. (Deeper pipelines — heads two
-    /// buckets ahead and the cells' first particles one ahead, the crossing's new block, the
-    /// partner's block — cost more than they saved: measured −5% to −25% at N = 10⁴ … 10⁶.)
+    /// Prefetching (hints only: never changes a result), a pipeline over the calendar's
+    /// buckets (of ~16 events each): the particles filed three buckets ahead (two with
+    /// neighbour lists) get their records asked for; one bucket later (their records arrived
+    /// meanwhile) their partners' records and the cell heads of their neighbourhood, or their
+    /// listed particles. Once the state outgrows
+    /// the caches this overlaps the misses of the coming events instead of taking them one by
+    /// one. Each stage is spread over the first `SPREAD` events of a bucket rather than issued
+    /// in one burst when the bucket is loaded (+5–9% at N = 10⁵ and 10⁶, −4% at 10⁴ where the
+    /// state is in cache). Deeper stages (the first particle of every neighbouring cell one
+    /// bucket ahead, heads two buckets ahead) cost more than they saved: −15% at N = 10⁴,
+    /// −3% at 10⁵, +2% at 10⁶.
     #[inline]
-    fn prefetch_ahead(&self) {
-        for p in self.calendar.owners_ahead(2) {
-            self.calendar.prefetch_record(p);
-            self.prefetch_particle(p);
-            if self.lists.enabled() {
-                prefetch(&self.lists.len[p]);
-                prefetch(&self.lists.entries[p * self.lists.capacity]);
-            }
-        }
-        for p in self.calendar.owners_ahead(1) {
-            let prediction = &self.particles[p].prediction;
-            let q = prediction.partner;
-            if q != NONE && prediction.collision_time <= prediction.crossing_time {
-                self.prefetch_particle(q as usize);
-                self.calendar.prefetch_record(q as usize);
-            }
-            if self.lists.enabled() {
-                for &q in self.lists.of(p) {
-                    prefetch(&self.particles[q as usize]);
+    fn prefetch_step(&mut self) {
+        for k in 0..STAGES {
+            let ahead = self.pipeline.ahead[k];
+            let start = self.pipeline.cursor[k];
+            let end = start + self.pipeline.per_event[k];
+            for i in start..end {
+                match self.calendar.owner_ahead(ahead, i) {
+                    Some(p) => self.prefetch_stage(k, p),
+                    None => break,
                 }
-            } else {
-                self.grid.for_each_row_start(&self.particles[p].coord, |cell| prefetch(&self.grid.head[cell]));
+            }
+            self.pipeline.cursor[k] = end;
+        }
+    }
+
+    #[inline(always)]
+    fn prefetch_stage(&self, stage: usize, p: usize) {
+        match stage {
+            0 => {
+                self.calendar.prefetch_record(p);
+                self.prefetch_particle(p);
+                if self.lists.enabled() {
+                    prefetch(&self.lists.len[p]);
+                    prefetch(&self.lists.entries[p * self.lists.capacity]);
+                }
+            }
+            _ => {
+                let prediction = &self.particles[p].prediction;
+                let q = prediction.partner;
+                if q != NONE && prediction.collision_time <= prediction.crossing_time {
+                    self.prefetch_particle(q as usize);
+                    self.calendar.prefetch_record(q as usize);
+                }
+                if self.lists.enabled() {
+                    for &q in self.lists.of(p) {
+                        prefetch(&self.particles[q as usize]);
+                    }
+                } else {
+                    self.grid.for_each_row_start(&self.particles[p].coord, |cell| prefetch(&self.grid.head[cell]));
+                }
             }
         }
     }
