@@ -1188,13 +1188,12 @@ impl<const D: usize> MdEngine<D> {
     /// buckets (of ~16 events each): the particles filed three buckets ahead (two with
     /// neighbour lists) get their records asked for; one bucket later (their records arrived
     /// meanwhile) their partners' records and the cell heads of their neighbourhood, or their
-    /// listed particles. Once the state outgrows
-    /// the caches this overlaps the misses of the coming events instead of taking them one by
-    /// one. Each stage is spread over the first `SPREAD` events of a bucket rather than issued
-    /// in one burst when the bucket is loaded (+5–9% at N = 10⁵ and 10⁶, −4% at 10⁴ where the
-    /// state is in cache). Deeper stages (the first particle of every neighbouring cell one
-    /// bucket ahead, heads two buckets ahead) cost more than they saved: −15% at N = 10⁴,
-    /// −3% at 10⁵, +2% at 10⁶.
+    /// listed particles. Once the state outgrows the caches this overlaps the misses of the
+    /// coming events instead of taking them one by one. Each stage is spread over the first
+    /// `SPREAD` events of a bucket rather than issued in one burst when the bucket is loaded
+    /// (+5–15% at N = 10⁵ and 10⁶, −1% to −4% at 10³ and 10⁴, where the state is in cache).
+    /// A third stage (the first particle of every neighbouring cell, one bucket ahead) cost
+    /// more than it saved: −15% at N = 10⁴, −3% at 10⁵, +2% at 10⁶.
     #[inline]
     fn prefetch_step(&mut self) {
         for k in 0..STAGES {
@@ -1536,3 +1535,4 @@ mod tests {
         branchless_pair_test_decides_as_the_branching_one::<3>(2);
     }
 }
+
