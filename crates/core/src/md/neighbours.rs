@@ -34,8 +34,11 @@ pub(crate) struct NeighbourLists<const D: usize> {
     /// `entries[p·capacity .. p·capacity + len[p]]`: the neighbours of `p`.
     pub entries: Vec<u32>,
     pub len: Vec<u32>,
-    /// The previous entry array, reused by the next renumbering (see `engine::Spare`).
+    /// The previous entry, length and centre arrays, reused by the next renumbering (see
+    /// `engine::Spare`).
     pub spare: super::engine::Spare<u32>,
+    pub spare_len: super::engine::Spare<u32>,
+    pub spare_centre: super::engine::Spare<[f64; D]>,
 }
 
 impl<const D: usize> NeighbourLists<D> {
@@ -51,12 +54,25 @@ impl<const D: usize> NeighbourLists<D> {
             entries: vec![NONE; 16 * n],
             len: vec![0; n],
             spare: super::engine::Spare(Vec::new()),
+            spare_len: super::engine::Spare(Vec::new()),
+            spare_centre: super::engine::Spare(Vec::new()),
         }
     }
 
     /// No lists: the engine runs on cell crossings.
     pub fn none() -> Self {
-        NeighbourLists { shell: 0.0, half_shell2: 0.0, cutoff2: Vec::new(), centre: Vec::new(), capacity: 0, entries: Vec::new(), len: Vec::new(), spare: super::engine::Spare(Vec::new()) }
+        NeighbourLists {
+            shell: 0.0,
+            half_shell2: 0.0,
+            cutoff2: Vec::new(),
+            centre: Vec::new(),
+            capacity: 0,
+            entries: Vec::new(),
+            len: Vec::new(),
+            spare: super::engine::Spare(Vec::new()),
+            spare_len: super::engine::Spare(Vec::new()),
+            spare_centre: super::engine::Spare(Vec::new()),
+        }
     }
 
     #[inline(always)]
@@ -115,8 +131,16 @@ impl<const D: usize> NeighbourLists<D> {
         }
         entries.clear();
         entries.resize(self.entries.len(), NONE);
-        let mut len = huge_page_vec(order.len());
-        let mut centre = huge_page_vec(order.len());
+        let mut len = std::mem::take(&mut self.spare_len.0);
+        if len.capacity() < order.len() {
+            len = huge_page_vec(order.len());
+        }
+        len.clear();
+        let mut centre = std::mem::take(&mut self.spare_centre.0);
+        if centre.capacity() < order.len() {
+            centre = huge_page_vec(order.len());
+        }
+        centre.clear();
         for (k, &old) in order.iter().enumerate() {
             let o = old as usize;
             for (slot, &q) in entries[k * cap..].iter_mut().zip(self.of(o)) {
@@ -126,7 +150,7 @@ impl<const D: usize> NeighbourLists<D> {
             centre.push(self.centre[o]);
         }
         self.spare.0 = std::mem::replace(&mut self.entries, entries);
-        self.len = len;
-        self.centre = centre;
+        self.spare_len.0 = std::mem::replace(&mut self.len, len);
+        self.spare_centre.0 = std::mem::replace(&mut self.centre, centre);
     }
 }
