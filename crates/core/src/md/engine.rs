@@ -448,6 +448,17 @@ impl<T> PartialEq for Spare<T> {
     }
 }
 
+impl<T> Spare<T> {
+    /// The kept buffer emptied, or a fresh one (huge pages) if it cannot hold `n` items.
+    pub fn take(&mut self, n: usize) -> Vec<T> {
+        let mut buffer = std::mem::take(&mut self.0);
+        if buffer.capacity() < n {
+            buffer = huge_page_vec(n);
+        }
+        buffer.clear();
+        buffer
+    }
+}
 
 
 /// An empty vector with room for `n` items, backed by huge pages when large (the event loop's
@@ -1096,11 +1107,7 @@ impl<const D: usize> MdEngine<D> {
         }
         self.lists.renumber(&order, &new_of);
         let map = |q: u32| if q == NONE { NONE } else { new_of[q as usize] };
-        let mut particles = std::mem::take(&mut self.spare.0);
-        if particles.capacity() < n {
-            particles = huge_page_vec(n);
-        }
-        particles.clear();
+        let mut particles = self.spare.take(n);
         let mut ids = Vec::with_capacity(n);
         for &old in &order {
             let o = old as usize;

@@ -16,7 +16,7 @@
 //! Lists live in one flat array, `capacity` slots per particle; a list that overflows doubles
 //! every list's capacity (rare: capacities settle after the first rebuilds).
 
-use super::engine::{huge_page_vec, NONE};
+use super::engine::NONE;
 
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct NeighbourLists<const D: usize> {
@@ -125,22 +125,10 @@ impl<const D: usize> NeighbourLists<D> {
             return;
         }
         let cap = self.capacity;
-        let mut entries = std::mem::take(&mut self.spare.0);
-        if entries.capacity() < self.entries.len() {
-            entries = huge_page_vec(self.entries.len());
-        }
-        entries.clear();
+        let mut entries = self.spare.take(self.entries.len());
         entries.resize(self.entries.len(), NONE);
-        let mut len = std::mem::take(&mut self.spare_len.0);
-        if len.capacity() < order.len() {
-            len = huge_page_vec(order.len());
-        }
-        len.clear();
-        let mut centre = std::mem::take(&mut self.spare_centre.0);
-        if centre.capacity() < order.len() {
-            centre = huge_page_vec(order.len());
-        }
-        centre.clear();
+        let mut len = self.spare_len.take(order.len());
+        let mut centre = self.spare_centre.take(order.len());
         for (k, &old) in order.iter().enumerate() {
             let o = old as usize;
             for (slot, &q) in entries[k * cap..].iter_mut().zip(self.of(o)) {
