@@ -411,13 +411,12 @@ pub struct MdEngine<const D: usize> {
 }
 
 /// The prefetch pipeline's cursors (hints only: ignored by equality and checkpoints). Stage
-/// `k` works on the bucket `ahead[k]` after the current one, `per_event[k]` of its entries
+/// `k` works on the bucket `AHEAD_CELLS[k]` (or `AHEAD_LISTS[k]`) after the current one, `per_event[k]` of its entries
 /// per event, so that every stage is done `SPREAD` events into a bucket of ~16.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Pipeline {
     cursor: [usize; STAGES],
     per_event: [usize; STAGES],
-    ahead: [u64; STAGES],
 }
 
 impl PartialEq for Pipeline {
@@ -1148,10 +1147,10 @@ impl<const D: usize> MdEngine<D> {
             let (time, p) = self.calendar.top();
             if self.calendar.loads != seen_loads {
                 seen_loads = self.calendar.loads;
-                self.pipeline.ahead = if self.lists.enabled() { AHEAD_LISTS } else { AHEAD_CELLS };
+                let ahead = self.pipeline_ahead();
                 for k in 0..STAGES {
                     self.pipeline.cursor[k] = 0;
-                    self.pipeline.per_event[k] = self.calendar.filed_ahead(self.pipeline.ahead[k]).div_ceil(SPREAD);
+                    self.pipeline.per_event[k] = self.calendar.filed_ahead(ahead[k]).div_ceil(SPREAD);
                 }
             }
             self.prefetch_step();
@@ -1204,7 +1203,7 @@ impl<const D: usize> MdEngine<D> {
     #[inline]
     fn prefetch_step(&mut self) {
         for k in 0..STAGES {
-            let ahead = self.pipeline.ahead[k];
+            let ahead = self.pipeline_ahead()[k];
             let start = self.pipeline.cursor[k];
             let end = start + self.pipeline.per_event[k];
             for i in start..end {
@@ -1214,6 +1213,15 @@ impl<const D: usize> MdEngine<D> {
                 }
             }
             self.pipeline.cursor[k] = end;
+        }
+    }
+
+    #[inline(always)]
+    fn pipeline_ahead(&self) -> [u64; STAGES] {
+        if self.lists.enabled() {
+            AHEAD_LISTS
+        } else {
+            AHEAD_CELLS
         }
     }
 
