@@ -3,8 +3,10 @@
 For N = 10³ … 10⁶, φ = 0.002, 0.1, 0.3, 0.45 (and 0.6 in 2D), d = 2 and 3, elastic and
 Δ-model (α = 0.9, Δ = 1, started at the Enskog steady temperature), monodisperse. Each run is
 warmed up for 2 collisions per particle, then timed (CPU time of this process) over
-max(2N, 3·10⁵) collisions with sampling switched off (engine only). Dense states start from a
-lattice melted for 2 collisions per particle (enough for timing, not for physics).
+max(2N, 3·10⁵) collisions with sampling switched off (engine only). Dense states (disks
+φ > 0.45, spheres φ > 0.30) start from a lattice melted for 20 collisions per particle: at
+φ = 0.45 spheres keep crystalline order (collision frequency ~20% low at N = 10⁶) for about that
+long. bench/bench_md_vs_edmd.py times the same engine side by side with F. Smallenburg's EDMD.
 
 Anchors (the issue): elastic monodisperse spheres, N = 10⁴, on a 2-core machine of this kind,
 the fastest public EDMD reaches 0.48–0.54 M/s at φ = 0.1, 0.42–0.48 M/s at φ = 0.3 and
@@ -28,6 +30,10 @@ from deltamix import System
 from deltamix._core import MdSimulation
 from deltamix.md import _default_temperature
 
+# Collisions per particle melting a lattice start before timing: at φ = 0.45 spheres keep
+# crystalline order (collision frequency ~20% below the fluid's at N = 10⁶) for ~20.
+MELT = 20.0
+
 ANCHORS_3D = {0.1: (0.48, 0.54), 0.3: (0.42, 0.48), 0.45: (0.68, 0.80)}
 
 
@@ -35,11 +41,12 @@ def measure(dim: int, phi: float, n: int, model: str, neighbour_shell: float = -
     alpha, delta = (1.0, 0.0) if model == "elastic" else (0.9, 1.0)
     system = System([1.0], [1.0], [1.0], dim=dim, phi=phi, alpha=alpha, delta=delta)
     args = system.core_arguments()
+    lattice = phi > (0.45 if dim == 2 else 0.30)
     start = time.process_time()
     engine = MdSimulation(
         args["dim"], args["masses"], args["diameters"], args["fractions"], args["phi"], args["alpha"], args["delta"],
         args["chi"], n, seed=1, temperature=_default_temperature(system), sample_interval=1e300,
-        melt_collisions_per_particle=2.0, gr_every=0, neighbour_shell=neighbour_shell,
+        melt_collisions_per_particle=MELT if lattice else 2.0, gr_every=0, neighbour_shell=neighbour_shell,
     )
     setup = time.process_time() - start
     engine.run(collisions=2 * n)
@@ -50,7 +57,7 @@ def measure(dim: int, phi: float, n: int, model: str, neighbour_shell: float = -
     seconds = time.process_time() - start
     return {
         "rate": count / seconds, "events_per_collision": (engine.events - events) / count, "setup": setup,
-        "placement": "lattice" if phi > (0.45 if dim == 2 else 0.30) else "random",
+        "placement": "lattice" if lattice else "random",
     }
 
 

@@ -6,12 +6,13 @@ use deltamix_core::md::{Md, MdConfig};
 use deltamix_core::mixture::Mixture;
 use std::time::Instant;
 
-/// CPU seconds of this process, user and system (from /proc/self/stat, 10 ms resolution):
-/// page faults and zeroing of fresh memory are part of the cost.
+/// CPU seconds of this process (all threads, user and system: page faults and zeroing of
+/// fresh memory are part of the cost), at the clock's resolution (ns on Linux).
 fn cpu_seconds() -> f64 {
-    let stat = std::fs::read_to_string("/proc/self/stat").unwrap();
-    let fields: Vec<&str> = stat.rsplit(')').next().unwrap().split_whitespace().collect();
-    (fields[11].parse::<f64>().unwrap() + fields[12].parse::<f64>().unwrap()) / 100.0
+    let mut t = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes the timespec it is given.
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 + 1e-9 * t.tv_nsec as f64
 }
 
 fn main() {
@@ -42,7 +43,7 @@ fn main() {
     let dt = cpu_seconds() - cpu;
     let (ratio, _, _) = md.min_distance_ratio();
     println!(
-        "d={dim} phi={phi} N={n}: init {init:.2}s, {:.3} M coll/s, events/coll {:.2}, dE/E {:.2e}, min r/sigma {:.12}, invariants {}",
+        "d={dim} phi={phi} N={n}: init {init:.2}s, {:.4} M coll/s, events/coll {:.2}, dE/E {:.2e}, min r/sigma {:.12}, invariants {}",
         out.collisions as f64 / dt / 1e6,
         out.events as f64 / out.collisions as f64,
         (md.kinetic_energy() - e0) / e0,

@@ -182,6 +182,8 @@ fn matches_brute_force_reference_with_neighbour_lists_and_with_cell_crossings() 
     compare_with_reference_shell(&mixture(3, 0.2, &[2.0, 1.0], &[0.8, 1.0], 0.8, 0.3), 60, 150, 33, 0.3);
     compare_with_reference_shell(&mixture(3, 0.2, &[2.0, 1.0], &[0.8, 1.0], 0.8, 0.3), 60, 150, 33, 0.0);
     compare_with_reference_shell(&mixture(3, 0.4, &[1.0], &[1.0], 1.0, 0.0), 60, 150, 34, 0.5);
+    // 5 cells per side: most list scans are away from the box's faces (no image shifts).
+    compare_with_reference_shell(&mixture(3, 0.3, &[1.0], &[1.0], 1.0, 0.0), 300, 300, 35, 0.5);
 }
 
 fn run_and_check_conservation(m: &Mixture, n: usize, collisions_per_particle: f64, seed: u64) -> Md {

@@ -448,7 +448,7 @@ impl<const D: usize> MdEngine<D> {
             lists,
             scratch: Vec::new(),
             spare: super::engine::Spare(Vec::new()),
-            pipeline: super::engine::Pipeline::default(),
+            pipeline: super::engine::Pipeline::new(n, std::mem::size_of::<super::engine::Particle<D>>()),
         })
     }
 }

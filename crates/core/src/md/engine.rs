@@ -30,6 +30,7 @@ use super::measure::{Measurements, SampleInput};
 use super::neighbours::NeighbourLists;
 use crate::collision::PairRule;
 use crate::memory::prefetch;
+use std::mem::MaybeUninit;
 use crate::mixture::Mixture;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::fmt;
@@ -306,26 +307,91 @@ impl<const D: usize> Grid<D> {
             }
             stride *= self.n;
         }
-        let mut digits = [0usize; D];
-        loop {
-            let mut index = 0usize;
-            let mut shift = [0.0; D];
-            for k in 0..D {
-                let (part, s) = offsets[k][digits[k]];
-                index += part;
-                shift[k] = s;
-            }
-            visit(index, &shift);
-            let mut k = 0;
-            loop {
-                digits[k] += 1;
-                if digits[k] < counts[k] {
-                    break;
+        // Nested loops, axis 0 fastest (an odometer over the digits cost 24% of the
+        // instructions of a run at φ = 0.1 spheres).
+        let mut shift = [0.0; D];
+        if D == 2 {
+            for &(py, sy) in &offsets[1][..counts[1]] {
+                shift[1] = sy;
+                for &(px, sx) in &offsets[0][..counts[0]] {
+                    shift[0] = sx;
+                    visit(px + py, &shift);
                 }
-                digits[k] = 0;
-                k += 1;
-                if k == D {
-                    return;
+            }
+        } else {
+            assert!(D == 3, "cells of {D} dimensions");
+            for &(pz, sz) in &offsets[2][..counts[2]] {
+                shift[2] = sz;
+                for &(py, sy) in &offsets[1][..counts[1]] {
+                    shift[1] = sy;
+                    for &(px, sx) in &offsets[0][..counts[0]] {
+                        shift[0] = sx;
+                        visit(pz + py + px, &shift);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Calls `visit(q, particle q, shift)` for every particle of the cells of
+    /// [`Grid::for_each_neighbour`], in cell order, each cell's list from its head. `INTERLEAVED`
+    /// walks the lists side by side instead, one particle of each per round, asking for every
+    /// next particle (and calling `ask(q)` for the caller's own data of it) a round ahead: the
+    /// misses of different cells then overlap instead of queueing behind each list's
+    /// unpredictable end. That pays once the state outgrows the caches and costs its
+    /// bookkeeping before.
+    #[inline(always)]
+    pub fn walk<const INTERLEAVED: bool>(
+        &self,
+        particles: &[Particle<D>],
+        coord: &[u32; D],
+        box_len: f64,
+        layer: Option<(usize, i32)>,
+        mut visit: impl FnMut(u32, &Particle<D>, &[f64; D]),
+        mut ask: impl FnMut(u32),
+    ) {
+        if !INTERLEAVED {
+            self.for_each_neighbour(coord, box_len, layer, |cell, shift| {
+                let mut q = self.head[cell];
+                while q != NONE {
+                    let particle = &particles[q as usize];
+                    visit(q, particle, shift);
+                    q = particle.next;
+                }
+            });
+            return;
+        }
+        // At most 3^d ≤ 27 lists; left uninitialised (zeroing them cost 10% of a dilute run).
+        let mut cursor = [MaybeUninit::<u32>::uninit(); 27];
+        let mut shifts = [MaybeUninit::<[f64; D]>::uninit(); 27];
+        let mut live = 0usize;
+        self.for_each_neighbour(coord, box_len, layer, |cell, shift| {
+            let q = self.head[cell];
+            if q != NONE {
+                prefetch(&particles[q as usize]);
+                ask(q);
+                cursor[live].write(q);
+                shifts[live].write(*shift);
+                live += 1;
+            }
+        });
+        while live > 0 {
+            let mut i = 0;
+            while i < live {
+                // SAFETY: the entries below `live` are written.
+                let (q, shift) = unsafe { (cursor[i].assume_init(), shifts[i].assume_init()) };
+                let particle = &particles[q as usize];
+                let next = particle.next;
+                visit(q, particle, &shift);
+                if next == NONE {
+                    live -= 1;
+                    cursor[i] = cursor[live];
+                    shifts[i] = shifts[live];
+                } else {
+                    prefetch(&particles[next as usize]);
+                    ask(next);
+                    cursor[i].write(next);
+                    i += 1;
                 }
             }
         }
@@ -417,6 +483,16 @@ pub struct MdEngine<const D: usize> {
 pub(crate) struct Pipeline {
     cursor: [usize; STAGES],
     per_event: [usize; STAGES],
+    /// Whether the pipeline runs, and the cells' lists are walked interleaved
+    /// ([`Grid::walk`]): only once the particle records outgrow [`LARGE_STATE_BYTES`].
+    pub enabled: bool,
+}
+
+impl Pipeline {
+    /// The pipeline of an engine of `particles` records of `record_bytes` each.
+    pub fn new(particles: usize, record_bytes: usize) -> Self {
+        Pipeline { enabled: particles * record_bytes > LARGE_STATE_BYTES, ..Pipeline::default() }
+    }
 }
 
 impl PartialEq for Pipeline {
@@ -433,6 +509,14 @@ const STAGES: usize = 2;
 const AHEAD_CELLS: [u64; STAGES] = [3, 2];
 const AHEAD_LISTS: [u64; STAGES] = [2, 1];
 const SPREAD: usize = 8;
+
+/// Particle records (bytes) beyond which the event loop prefetches ([`MdEngine::prefetch_step`],
+/// a collision partner's first candidates) and walks the cells' lists interleaved
+/// ([`Grid::walk`]): below, the state is in the caches and the hints only cost instructions.
+/// Measured (md_smoke, median of 3 paired runs, both on against both off): N = 10³ spheres
+/// φ = 0.1 ×0.83; N = 10⁴ (1.3 MB) spheres φ = 0.1 ×0.83, 0.45 ×1.0, disks φ = 0.3 ×0.95;
+/// N = 3·10⁴ (3.8 MB) spheres φ = 0.1 ×1.22; N = 10⁵ ×1.5–1.8.
+const LARGE_STATE_BYTES: usize = 2 << 20;
 
 /// A buffer kept only to be reused (its contents mean nothing): a renumbering permutes the
 /// particles into it and swaps, instead of allocating (and the kernel zeroing, and backing
@@ -560,7 +644,7 @@ impl<const D: usize> MdEngine<D> {
             lists,
             scratch: Vec::new(),
             spare: Spare(Vec::new()),
-            pipeline: Pipeline::default(),
+            pipeline: Pipeline::new(n, std::mem::size_of::<Particle<D>>()),
         };
         for p in 0..n {
             let coord = engine.grid.coord_of(&engine.particles[p].pos);
@@ -754,7 +838,8 @@ impl<const D: usize> MdEngine<D> {
             }
             let discriminant = b * b - v2 * gap;
             let t = gap / (-b + discriminant.max(0.0).sqrt());
-            let hit = (b < 0.0) & (gap < -2.0 * b * *best) & (discriminant > GRAZING * sigma2 * v2) & (t < *best);
+            let earlier = (t < *best) | ((t == *best) & (q < *partner));
+            let hit = (b < 0.0) & (gap < -2.0 * b * *best) & (discriminant > GRAZING * sigma2 * v2) & earlier;
             if hit {
                 *best = t;
                 *partner = q;
@@ -792,7 +877,7 @@ impl<const D: usize> MdEngine<D> {
             // level is no collision.
             if discriminant > GRAZING * sigma2 * v2 {
                 let t = gap / (-b + discriminant.sqrt());
-                if t < *best {
+                if t < *best || (t == *best && q < *partner) {
                     *best = t;
                     *partner = q;
                 }
@@ -804,36 +889,37 @@ impl<const D: usize> MdEngine<D> {
     /// (relative time). Returns the improved `(best, partner)`.
     #[inline]
     fn scan(&self, p: usize, layer: Option<(usize, i32)>, best: f64, partner: u32) -> (f64, u32) {
-        if branchless_pair_tests(D, self.mixture.phi) {
-            self.scan_cells::<true>(p, layer, best, partner)
-        } else {
-            self.scan_cells::<false>(p, layer, best, partner)
+        match (branchless_pair_tests(D, self.mixture.phi), self.pipeline.enabled) {
+            (true, true) => self.scan_cells::<true, true>(p, layer, best, partner),
+            (true, false) => self.scan_cells::<true, false>(p, layer, best, partner),
+            (false, true) => self.scan_cells::<false, true>(p, layer, best, partner),
+            (false, false) => self.scan_cells::<false, false>(p, layer, best, partner),
         }
     }
 
     #[inline(never)]
-    fn scan_cells<const BRANCHLESS: bool>(&self, p: usize, layer: Option<(usize, i32)>, mut best: f64, mut partner: u32) -> (f64, u32) {
+    fn scan_cells<const BRANCHLESS: bool, const INTERLEAVED: bool>(
+        &self,
+        p: usize,
+        layer: Option<(usize, i32)>,
+        mut best: f64,
+        mut partner: u32,
+    ) -> (f64, u32) {
         let me = self.particles[p];
-        let s = self.mixture.species();
-        let row = me.species as usize * s;
-        self.grid.for_each_neighbour(&self.particles[p].coord, self.box_len, layer, |cell, shift| {
-            let mut q = self.grid.head[cell];
-            while q != NONE {
-                let other = &self.particles[q as usize];
-                let next = other.next;
-                if q as usize != p {
-                    let dt = self.now - other.time;
-                    let mut r = [0.0; D];
-                    let mut v = [0.0; D];
-                    for k in 0..D {
-                        r[k] = me.pos[k] - (other.pos[k] + other.vel[k] * dt) - shift[k];
-                        v[k] = me.vel[k] - other.vel[k];
-                    }
-                    Self::pair_test::<BRANCHLESS>(&r, &v, self.sigma2[row + other.species as usize], q, &mut best, &mut partner);
+        let row = me.species as usize * self.mixture.species();
+        let visit = |q: u32, other: &Particle<D>, shift: &[f64; D]| {
+            if q as usize != p {
+                let dt = self.now - other.time;
+                let mut r = [0.0; D];
+                let mut v = [0.0; D];
+                for k in 0..D {
+                    r[k] = me.pos[k] - (other.pos[k] + other.vel[k] * dt) - shift[k];
+                    v[k] = me.vel[k] - other.vel[k];
                 }
-                q = next;
+                Self::pair_test::<BRANCHLESS>(&r, &v, self.sigma2[row + other.species as usize], q, &mut best, &mut partner);
             }
-        });
+        };
+        self.grid.walk::<INTERLEAVED>(&self.particles, &me.coord, self.box_len, layer, visit, |_| {});
         (best, partner)
     }
 
@@ -841,6 +927,19 @@ impl<const D: usize> MdEngine<D> {
     /// within half a shell of centres in `[0, L)`, so one image shift finds the nearest image.
     #[inline]
     fn scan_list(&self, p: usize) -> (f64, u32) {
+        // Listed centres are in the cells next to `p`'s: away from the box's faces, with at
+        // least 4 cells per side, every separation is below one cell + shell < L/2, where the
+        // image shift changes nothing (same numbers, 1/3 fewer instructions per candidate).
+        let n = self.grid.n as u32;
+        if n >= 4 && self.particles[p].coord.iter().all(|&c| c >= 1 && c + 2 <= n) {
+            self.scan_list_with::<false>(p)
+        } else {
+            self.scan_list_with::<true>(p)
+        }
+    }
+
+    #[inline(always)]
+    fn scan_list_with<const IMAGES: bool>(&self, p: usize) -> (f64, u32) {
         let me = self.particles[p];
         let s = self.mixture.species();
         let row = me.species as usize * s;
@@ -851,7 +950,8 @@ impl<const D: usize> MdEngine<D> {
             let mut r = [0.0; D];
             let mut v = [0.0; D];
             for k in 0..D {
-                r[k] = minimum_image(me.pos[k] - (other.pos[k] + other.vel[k] * dt), self.box_len);
+                let x = me.pos[k] - (other.pos[k] + other.vel[k] * dt);
+                r[k] = if IMAGES { minimum_image(x, self.box_len) } else { x };
                 v[k] = me.vel[k] - other.vel[k];
             }
             Self::pair_test::<false>(&r, &v, self.sigma2[row + other.species as usize], q, &mut best, &mut partner);
@@ -867,24 +967,26 @@ impl<const D: usize> MdEngine<D> {
         let centre = self.lists.centre[p];
         let s = self.mixture.species();
         let row = self.particles[p].species as usize * s;
-        self.grid.for_each_neighbour(&self.particles[p].coord, self.box_len, None, |cell, shift| {
-            let mut q = self.grid.head[cell];
-            while q != NONE {
-                let other = &self.particles[q as usize];
-                if q as usize != p {
-                    let c = &self.lists.centre[q as usize];
-                    let mut d2 = 0.0;
-                    for k in 0..D {
-                        let x = centre[k] - c[k] - shift[k];
-                        d2 += x * x;
-                    }
-                    if d2 < self.lists.cutoff2[row + other.species as usize] {
-                        found.push(q);
-                    }
+        let visit = |q: u32, other: &Particle<D>, shift: &[f64; D]| {
+            if q as usize != p {
+                let c = &self.lists.centre[q as usize];
+                let mut d2 = 0.0;
+                for k in 0..D {
+                    let x = centre[k] - c[k] - shift[k];
+                    d2 += x * x;
                 }
-                q = other.next;
+                if d2 < self.lists.cutoff2[row + other.species as usize] {
+                    found.push(q);
+                }
             }
-        });
+        };
+        let coord = &self.particles[p].coord;
+        if self.pipeline.enabled {
+            let ask = |q: u32| prefetch(&self.lists.centre[q as usize]);
+            self.grid.walk::<true>(&self.particles, coord, self.box_len, None, visit, ask);
+        } else {
+            self.grid.walk::<false>(&self.particles, coord, self.box_len, None, visit, |_| {});
+        }
         for &q in &found {
             self.lists.push(p, q);
         }
@@ -1044,7 +1146,7 @@ impl<const D: usize> MdEngine<D> {
             }
             self.advance(q);
             self.collide(p, q);
-            if !self.lists.enabled() {
+            if self.pipeline.enabled && !self.lists.enabled() {
                 // `q`'s first candidates are asked for while `p` scans (their neighbourhoods
                 // overlap only in part): +3% at N = 10⁶.
                 self.grid.for_each_neighbour(&self.particles[q].coord, self.box_len, None, |cell, _| {
@@ -1145,15 +1247,17 @@ impl<const D: usize> MdEngine<D> {
             }
             let stop = until - self.origin;
             let (time, p) = self.calendar.top();
-            if self.calendar.loads != seen_loads {
-                seen_loads = self.calendar.loads;
-                let ahead = self.pipeline_ahead();
-                for k in 0..STAGES {
-                    self.pipeline.cursor[k] = 0;
-                    self.pipeline.per_event[k] = self.calendar.filed_ahead(ahead[k]).div_ceil(SPREAD);
+            if self.pipeline.enabled {
+                if self.calendar.loads != seen_loads {
+                    seen_loads = self.calendar.loads;
+                    let ahead = self.pipeline_ahead();
+                    for k in 0..STAGES {
+                        self.pipeline.cursor[k] = 0;
+                        self.pipeline.per_event[k] = self.calendar.filed_ahead(ahead[k]).div_ceil(SPREAD);
+                    }
                 }
+                self.prefetch_step();
             }
-            self.prefetch_step();
             if time == f64::INFINITY && stop == f64::INFINITY {
                 // Nothing can ever happen (all particles at rest) and no time limit: stop.
                 frozen = true;
@@ -1194,10 +1298,11 @@ impl<const D: usize> MdEngine<D> {
     /// buckets (of ~16 events each): the particles filed three buckets ahead (two with
     /// neighbour lists) get their records asked for; one bucket later (their records arrived
     /// meanwhile) their partners' records and the cell heads of their neighbourhood, or their
-    /// listed particles. Once the state outgrows the caches this overlaps the misses of the
-    /// coming events instead of taking them one by one. Each stage is spread over the first
-    /// `SPREAD` events of a bucket rather than issued in one burst when the bucket is loaded
-    /// (+5–15% at N = 10⁵ and 10⁶, −1% to −4% at 10³ and 10⁴, where the state is in cache).
+    /// listed particles (for a crossing: the partner's counter and the heads of the layer it
+    /// will scan). Once the state outgrows the caches this overlaps the misses of the coming
+    /// events instead of taking them one by one; it runs only then ([`LARGE_STATE_BYTES`]).
+    /// Each stage is spread over the first `SPREAD` events of a bucket rather than issued in
+    /// one burst when the bucket is loaded (+5–15% at N = 10⁵ and 10⁶).
     /// A third stage (the first particle of every neighbouring cell, one bucket ahead) cost
     /// more than it saved: −15% at N = 10⁴, −3% at 10⁵, +2% at 10⁶.
     #[inline]
@@ -1239,16 +1344,32 @@ impl<const D: usize> MdEngine<D> {
             _ => {
                 let prediction = &self.particles[p].prediction;
                 let q = prediction.partner;
-                if q != NONE && prediction.collision_time <= prediction.crossing_time {
-                    self.prefetch_particle(q as usize);
-                    self.calendar.prefetch_record(q as usize);
+                let collision = prediction.collision_time <= prediction.crossing_time;
+                if q != NONE {
+                    if collision {
+                        self.prefetch_particle(q as usize);
+                        self.calendar.prefetch_record(q as usize);
+                    } else {
+                        // The partner's counter, read to keep the prediction across the crossing.
+                        prefetch((&self.particles[q as usize] as *const Particle<D> as *const u8).wrapping_add(64));
+                    }
                 }
                 if self.lists.enabled() {
                     for &q in self.lists.of(p) {
                         prefetch(&self.particles[q as usize]);
                     }
                 } else {
-                    self.grid.for_each_row_start(&self.particles[p].coord, |cell| prefetch(&self.grid.head[cell]));
+                    let coord = &self.particles[p].coord;
+                    self.grid.for_each_row_start(coord, |cell| prefetch(&self.grid.head[cell]));
+                    if !collision {
+                        // A crossing scans the layer beyond the next cell, outside these rows
+                        // (+9% at N = 10⁶ for dilute disks, neutral at φ = 0.1 and 0.3).
+                        let (axis, dir) = ((prediction.crossing / 2) as usize, if prediction.crossing % 2 == 1 { 1 } else { -1 });
+                        let mut next = *coord;
+                        let c = coord[axis] as usize;
+                        next[axis] = if dir > 0 { (c + 1) % self.grid.n } else { (c + self.grid.n - 1) % self.grid.n } as u32;
+                        self.grid.for_each_neighbour(&next, self.box_len, Some((axis, dir)), |cell, _| prefetch(&self.grid.head[cell]));
+                    }
                 }
             }
         }
@@ -1549,5 +1670,82 @@ mod tests {
     fn branchless_pair_test_decides_as_the_branching_one_spheres() {
         branchless_pair_test_decides_as_the_branching_one::<3>(2);
     }
-}
+    /// A tie at a positive time goes to the lower index, in both pair tests: the earliest
+    /// collision found does not depend on the order of the candidates (the interleaved and the
+    /// cell-by-cell walks visit them in different orders).
+    fn positive_time_ties_go_to_the_lower_index<const D: usize>(seed: u64) {
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
+        let mut ties = 0;
+        while ties < 20_000 {
+            let sigma2 = 0.25 + rng.random::<f64>();
+            let r: [f64; D] = std::array::from_fn(|_| 3.0 * (2.0 * rng.random::<f64>() - 1.0));
+            let v: [f64; D] = std::array::from_fn(|_| 2.0 * rng.random::<f64>() - 1.0);
+            let q = rng.random_range(1..1000u32);
+            let (mut t, mut found) = (f64::INFINITY, NONE);
+            MdEngine::<D>::pair_test::<false>(&r, &v, sigma2, q, &mut t, &mut found);
+            if found != q || t == 0.0 {
+                continue;
+            }
+            ties += 1;
+            for branchless in [false, true] {
+                let test = if branchless { MdEngine::<D>::pair_test::<true> } else { MdEngine::<D>::pair_test::<false> };
+                let (mut best, mut partner) = (t, q + 1);
+                test(&r, &v, sigma2, q, &mut best, &mut partner);
+                assert_eq!((best.to_bits(), partner), (t.to_bits(), q), "lower index loses the tie: r {r:?} v {v:?}");
+                let (mut best, mut partner) = (t, q - 1);
+                test(&r, &v, sigma2, q, &mut best, &mut partner);
+                assert_eq!((best.to_bits(), partner), (t.to_bits(), q - 1), "higher index wins the tie: r {r:?} v {v:?}");
+            }
+        }
+    }
 
+    #[test]
+    fn positive_time_ties_go_to_the_lower_index_disks() {
+        positive_time_ties_go_to_the_lower_index::<2>(3);
+    }
+
+    #[test]
+    fn positive_time_ties_go_to_the_lower_index_spheres() {
+        positive_time_ties_go_to_the_lower_index::<3>(4);
+    }
+
+    /// The interleaved walk of the cells' lists (used once the state outgrows the caches) gives
+    /// the trajectory of the cell-by-cell walk, bit for bit: cells with several particles
+    /// (dilute), dense cells, spheres on cells and on neighbour lists (list rebuilds collect
+    /// their candidates with the same walk), a Δ-model mixture.
+    #[test]
+    fn interleaved_walks_give_the_same_trajectory() {
+        let cases: [(usize, f64, f64); 5] = [(2, 0.02, -1.0), (2, 0.3, -1.0), (3, 0.1, -1.0), (3, 0.33, -1.0), (3, 0.2, 0.4)];
+        for (dim, phi, shell) in cases {
+            let mixture = Mixture::new(dim, vec![1.0, 2.0], vec![1.0, 0.9], vec![0.5, 0.5], phi, vec![0.8; 4], vec![0.3; 4], vec![1.0; 4]).unwrap();
+            let mut config = MdConfig::new(600);
+            config.seed = 11;
+            config.neighbour_shell = shell;
+            config.sample_interval = 1e9;
+            macro_rules! compare {
+                ($D:expr) => {{
+                    let mut walked = MdEngine::<$D>::new(&mixture, config.clone()).unwrap();
+                    let mut interleaved = walked.clone();
+                    walked.pipeline.enabled = false;
+                    interleaved.pipeline.enabled = true;
+                    assert_eq!(walked.lists.enabled(), shell != 0.0 && (shell > 0.0 || phi >= 0.32) && dim == 3);
+                    for _ in 0..5 {
+                        walked.run(2000, f64::INFINITY, u64::MAX);
+                        interleaved.run(2000, f64::INFINITY, u64::MAX);
+                        // Whole engines compare equal on cells; with lists the order of a
+                        // list's entries follows the walk, so compare the state itself.
+                        let state = |e: &MdEngine<$D>| (e.positions(), e.velocities(), e.time(), e.collisions(), e.events(), e.measurements().clone());
+                        assert!(state(&walked) == state(&interleaved), "d = {dim}, phi = {phi}: trajectories differ after {} collisions", walked.collisions());
+                        assert!(walked.lists.enabled() || walked == interleaved);
+                    }
+                    assert_eq!(walked.collisions(), 10_000);
+                }};
+            }
+            if dim == 2 {
+                compare!(2)
+            } else {
+                compare!(3)
+            }
+        }
+    }
+}
