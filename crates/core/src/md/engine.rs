@@ -938,12 +938,15 @@ impl<const D: usize> MdEngine<D> {
         }
     }
 
+    /// The search starts from `p`'s (already predicted) rebuild time, after Smallenburg's
+    /// EDMD: a collision after it is never used (the rebuild predicts afresh), and the lower
+    /// bound of [`MdEngine::pair_test`] then rejects most candidates before any division.
     #[inline(always)]
     fn scan_list_with<const IMAGES: bool>(&self, p: usize) -> (f64, u32) {
         let me = self.particles[p];
         let s = self.mixture.species();
         let row = me.species as usize * s;
-        let (mut best, mut partner) = (f64::INFINITY, NONE);
+        let (mut best, mut partner) = (me.prediction.crossing_time - self.now, NONE);
         for &q in self.lists.of(p) {
             let other = &self.particles[q as usize];
             let dt = self.now - other.time;
