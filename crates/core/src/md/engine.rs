@@ -476,7 +476,9 @@ pub struct MdEngine<const D: usize> {
     pub(crate) pipeline: Pipeline,
 }
 
-/// The prefetch pipeline's cursors (hints only: ignored by equality and checkpoints). Stage
+/// The prefetch pipeline: whether it runs (a function of N, rebuilt with every engine) and its
+/// cursors (hints only: ignored by equality and checkpoints; trajectories do not depend on
+/// them, only the order of a neighbour list's entries does). Stage
 /// `k` works on the bucket `AHEAD_CELLS[k]` (or `AHEAD_LISTS[k]`) after the current one, `per_event[k]` of its entries
 /// per event, so that every stage is done `SPREAD` events into a bucket of ~16.
 #[derive(Clone, Debug, Default)]
