@@ -1,5 +1,6 @@
-//! Quick engine timing without Python: `cargo run --release -p deltamix-core --example md_smoke -- D PHI N C [DELTA] [CELLS_PER_PARTICLE] [NEIGHBOUR_SHELL]`
-//! runs N collisions of warm-up, then C·N collisions, and prints collisions per CPU-second,
+//! Quick engine timing without Python: `cargo run --release -p deltamix-core --example md_smoke -- D PHI N C [DELTA] [CELLS_PER_PARTICLE] [NEIGHBOUR_SHELL] [WARMUP]`
+//! runs WARMUP·N collisions of warm-up (default 1; dense starts are lattices, which take some 20
+//! collisions per particle to melt), then C·N collisions, and prints collisions per CPU-second,
 //! events per collision, the energy drift (elastic), the closest pair and the invariants.
 
 use deltamix_core::md::{Md, MdConfig};
@@ -25,6 +26,7 @@ fn main() {
     let alpha = if delta > 0.0 { 0.9 } else { 1.0 };
     let cells: f64 = args.get(6).map(|a| a.parse().unwrap()).unwrap_or(0.0);
     let shell: f64 = args.get(7).map(|a| a.parse().unwrap()).unwrap_or(-1.0);
+    let warmup: f64 = args.get(8).map(|a| a.parse().unwrap()).unwrap_or(1.0);
     let mixture = Mixture::new(dim, vec![1.0], vec![1.0], vec![1.0], phi, vec![alpha], vec![delta], vec![1.0]).unwrap();
     let mut config = MdConfig::new(n);
     config.sample_interval = 1e9;
@@ -34,7 +36,7 @@ fn main() {
     let mut md = Md::new(&mixture, config).unwrap();
     let init = start.elapsed().as_secs_f64();
     let e0 = md.kinetic_energy();
-    md.run((n as f64) as u64, f64::INFINITY, u64::MAX);
+    md.run((warmup * n as f64) as u64, f64::INFINITY, u64::MAX);
     let cpu = cpu_seconds();
     let start = Instant::now();
     let target = (cpp * n as f64) as u64;

@@ -446,7 +446,7 @@ impl<const D: usize> MdEngine<D> {
             },
             ids,
             lists,
-            scratch: Vec::new(),
+            scratch: super::engine::Spare(Vec::new()),
             spare: super::engine::Spare(Vec::new()),
             pipeline: super::engine::Pipeline::new(n, std::mem::size_of::<super::engine::Particle<D>>()),
         })

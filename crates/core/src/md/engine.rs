@@ -20,8 +20,8 @@
 //! * Collision prediction rejects before any square root: `b = r·v ≥ 0` (receding), the lower
 //!   bound `t ≥ (r²−σ²)/(−2b)` against the best time so far, and a negative discriminant.
 //!   An approaching pair found at or inside contact collides at once (never in the past).
-//!   Cell scans of spheres and of dilute disks evaluate the same tests as one branch-free
-//!   condition (same decisions; see [`branchless_pair_tests`]).
+//!   The tests are coded with the branches the candidates of each kind of scan predict best
+//!   (same decisions; see [`PairTest`]).
 //! * Times are re-based (all clocks and keys shifted by the current time) every few `N` events,
 //!   so that `t − t_p` keeps full precision over arbitrarily long runs.
 
@@ -96,13 +96,41 @@ pub fn auto_cells_per_particle(dim: usize, phi: f64) -> f64 {
     }
 }
 
-/// Whether cell scans test candidates without branches (same decisions; see
-/// `MdEngine::pair_test`). Measured (md_smoke, N = 10⁴): faster for spheres on cells at every
-/// φ (+10% at φ = 0.002, +7% at 0.3) and for disks below φ ≈ 0.15 (+13% at 0.002, +4% at 0.1),
-/// slower for denser disks (−5% at 0.2, −6% at 0.3), where the lower bound `(r²−σ²)/(−2b)`
-/// against a nearby earliest collision rejects most candidates before the square root.
-pub fn branchless_pair_tests(dim: usize, phi: f64) -> bool {
-    dim == 3 || phi < 0.15
+/// The branch structure of [`MdEngine::pair_test`] (one set of decisions, three codings). A
+/// mispredicted branch costs more than its pipeline flush: it also keeps the processor from
+/// loading the next candidates ahead, so the best coding is the one whose branches are
+/// predictable for the candidates a scan sees.
+pub(crate) struct PairTest;
+
+impl PairTest {
+    /// Branch on `b ≥ 0` (receding), then on the lower bound: the branch on `b` is a coin flip
+    /// (half the neighbours approach), the bound rejects most approaching candidates.
+    pub const BRANCHING: u8 = 0;
+    /// The tests beyond contact as one condition without branches; the division and square
+    /// root are always paid.
+    pub const BRANCHLESS: u8 = 1;
+    /// The lower bound first, which also rejects every receding pair beyond contact: one branch,
+    /// rarely taken once the best time is near. Neighbour-list scans start from the rebuild
+    /// time, so it is near from the first candidate on (measured, spheres φ = 0.45: +21% at
+    /// N = 10³ and +26% at 10⁴ against `BRANCHING`); for cells see [`cell_pair_test`].
+    pub const BOUND_FIRST: u8 = 2;
+}
+
+/// The pair test of cell scans (same decisions; see [`PairTest`]). Measured (md_smoke,
+/// N = 10⁴): branchless is faster than branching for spheres on cells at every φ (+10% at
+/// φ = 0.002, +7% at 0.3) and for disks below φ ≈ 0.15 (+13% at 0.002, +4% at 0.1), slower
+/// for denser disks (−5% at 0.2, −6% at 0.3), where the lower bound against a nearby earliest
+/// collision rejects most candidates before the square root. The bound first beats branchless
+/// for dense spheres (+11% at φ = 0.25, +10% at 0.3; +28% at 0.3, N = 10⁵) but not below
+/// (−4% at 0.2, −1% at 0.1, −5% at 0.002), and is within ±2% of branching for dense disks.
+pub fn cell_pair_test(dim: usize, phi: f64) -> u8 {
+    if dim == 3 && phi >= 0.22 {
+        PairTest::BOUND_FIRST
+    } else if dim == 3 || phi < 0.15 {
+        PairTest::BRANCHLESS
+    } else {
+        PairTest::BRANCHING
+    }
 }
 
 /// Neighbour-list shell (units of σ_max) when `neighbour_shell` is negative; 0 means cell
@@ -468,8 +496,9 @@ pub struct MdEngine<const D: usize> {
     pub(crate) ids: Vec<u32>,
     /// Neighbour lists (disabled: collisions predicted from the cells, with crossing events).
     pub(crate) lists: NeighbourLists<D>,
-    /// Reused buffer of a list rebuild (always empty between events).
-    pub(crate) scratch: Vec<u32>,
+    /// Reused buffer of a list rebuild (N entries once used; its contents mean nothing between
+    /// events).
+    pub(crate) scratch: Spare<u32>,
     /// The previous particle array, reused by the next renumbering.
     pub(crate) spare: Spare<Particle<D>>,
     /// Where the prefetch pipeline stands in the buckets ahead.
@@ -644,7 +673,7 @@ impl<const D: usize> MdEngine<D> {
             measurements,
             ids: (0..n as u32).collect(),
             lists,
-            scratch: Vec::new(),
+            scratch: Spare(Vec::new()),
             spare: Spare(Vec::new()),
             pipeline: Pipeline::new(n, std::mem::size_of::<Particle<D>>()),
         };
@@ -816,14 +845,11 @@ impl<const D: usize> MdEngine<D> {
     /// inside contact collides at once (unless the approach is tangential to rounding, which
     /// would not separate it); ties at time 0 go to the lower index.
     ///
-    /// `BRANCHLESS` makes exactly the same decisions from the same arithmetic, but evaluates the
-    /// tests beyond contact as one condition without branches: `b ≥ 0` is a coin flip among
-    /// cell neighbours (half approach), which a branch mispredicts every other candidate, while
-    /// always paying the division and square root costs less when the lower bound rarely
-    /// rejects (see [`branchless_pair_tests`]).
+    /// The three `TEST`s make exactly the same decisions from the same arithmetic and differ
+    /// only in their branches ([`PairTest`]).
     #[inline(always)]
-    fn pair_test<const BRANCHLESS: bool>(r: &[f64; D], v: &[f64; D], sigma2: f64, q: u32, best: &mut f64, partner: &mut u32) {
-        if BRANCHLESS {
+    fn pair_test<const TEST: u8>(r: &[f64; D], v: &[f64; D], sigma2: f64, q: u32, best: &mut f64, partner: &mut u32) {
+        if TEST == PairTest::BRANCHLESS {
             let (mut b, mut r2, mut v2) = (0.0, 0.0, 0.0);
             for k in 0..D {
                 b += r[k] * v[k];
@@ -849,40 +875,53 @@ impl<const D: usize> MdEngine<D> {
             return;
         }
         let mut b = 0.0;
-        for k in 0..D {
-            b += r[k] * v[k];
-        }
-        if b >= 0.0 {
-            return;
-        }
         let mut r2 = 0.0;
-        for k in 0..D {
-            r2 += r[k] * r[k];
-        }
-        let gap = r2 - sigma2;
-        if gap <= 0.0 {
-            let mut v2 = 0.0;
+        let gap;
+        if TEST == PairTest::BOUND_FIRST {
             for k in 0..D {
-                v2 += v[k] * v[k];
+                b += r[k] * v[k];
+                r2 += r[k] * r[k];
             }
-            if b * b > GRAZING * r2 * v2 && (0.0 < *best || (0.0 == *best && q < *partner)) {
+            gap = r2 - sigma2;
+            // Beyond contact the lower bound decides alone: with best ≥ 0, `−2b·best` is
+            // positive (or +∞) only when the pair approaches (b < 0), and ≤ 0 or NaN otherwise.
+            if !(gap < -2.0 * b * *best || gap <= 0.0) {
+                return;
+            }
+        } else {
+            for k in 0..D {
+                b += r[k] * v[k];
+            }
+            if b >= 0.0 {
+                return;
+            }
+            for k in 0..D {
+                r2 += r[k] * r[k];
+            }
+            gap = r2 - sigma2;
+            if !(gap <= 0.0 || gap < -2.0 * b * *best) {
+                return;
+            }
+        }
+        let mut v2 = 0.0;
+        for k in 0..D {
+            v2 += v[k] * v[k];
+        }
+        if gap <= 0.0 {
+            if b < 0.0 && b * b > GRAZING * r2 * v2 && (0.0 < *best || (0.0 == *best && q < *partner)) {
                 *best = 0.0;
                 *partner = q;
             }
-        } else if gap < -2.0 * b * *best {
-            let mut v2 = 0.0;
-            for k in 0..D {
-                v2 += v[k] * v[k];
-            }
-            let discriminant = b * b - v2 * gap;
-            // discriminant = (r·v)² at contact: a contact whose normal velocity is at rounding
-            // level is no collision.
-            if discriminant > GRAZING * sigma2 * v2 {
-                let t = gap / (-b + discriminant.sqrt());
-                if t < *best || (t == *best && q < *partner) {
-                    *best = t;
-                    *partner = q;
-                }
+            return;
+        }
+        let discriminant = b * b - v2 * gap;
+        // discriminant = (r·v)² at contact: a contact whose normal velocity is at rounding
+        // level is no collision.
+        if discriminant > GRAZING * sigma2 * v2 {
+            let t = gap / (-b + discriminant.sqrt());
+            if t < *best || (t == *best && q < *partner) {
+                *best = t;
+                *partner = q;
             }
         }
     }
@@ -891,16 +930,21 @@ impl<const D: usize> MdEngine<D> {
     /// (relative time). Returns the improved `(best, partner)`.
     #[inline]
     fn scan(&self, p: usize, layer: Option<(usize, i32)>, best: f64, partner: u32) -> (f64, u32) {
-        match (branchless_pair_tests(D, self.mixture.phi), self.pipeline.enabled) {
-            (true, true) => self.scan_cells::<true, true>(p, layer, best, partner),
-            (true, false) => self.scan_cells::<true, false>(p, layer, best, partner),
-            (false, true) => self.scan_cells::<false, true>(p, layer, best, partner),
-            (false, false) => self.scan_cells::<false, false>(p, layer, best, partner),
+        const BRANCHING: u8 = PairTest::BRANCHING;
+        const BRANCHLESS: u8 = PairTest::BRANCHLESS;
+        const BOUND_FIRST: u8 = PairTest::BOUND_FIRST;
+        match (cell_pair_test(D, self.mixture.phi), self.pipeline.enabled) {
+            (BRANCHLESS, true) => self.scan_cells::<BRANCHLESS, true>(p, layer, best, partner),
+            (BRANCHLESS, false) => self.scan_cells::<BRANCHLESS, false>(p, layer, best, partner),
+            (BOUND_FIRST, true) => self.scan_cells::<BOUND_FIRST, true>(p, layer, best, partner),
+            (BOUND_FIRST, false) => self.scan_cells::<BOUND_FIRST, false>(p, layer, best, partner),
+            (_, true) => self.scan_cells::<BRANCHING, true>(p, layer, best, partner),
+            (_, false) => self.scan_cells::<BRANCHING, false>(p, layer, best, partner),
         }
     }
 
     #[inline(never)]
-    fn scan_cells<const BRANCHLESS: bool, const INTERLEAVED: bool>(
+    fn scan_cells<const TEST: u8, const INTERLEAVED: bool>(
         &self,
         p: usize,
         layer: Option<(usize, i32)>,
@@ -918,7 +962,7 @@ impl<const D: usize> MdEngine<D> {
                     r[k] = me.pos[k] - (other.pos[k] + other.vel[k] * dt) - shift[k];
                     v[k] = me.vel[k] - other.vel[k];
                 }
-                Self::pair_test::<BRANCHLESS>(&r, &v, self.sigma2[row + other.species as usize], q, &mut best, &mut partner);
+                Self::pair_test::<TEST>(&r, &v, self.sigma2[row + other.species as usize], q, &mut best, &mut partner);
             }
         };
         self.grid.walk::<INTERLEAVED>(&self.particles, &me.coord, self.box_len, layer, visit, |_| {});
@@ -949,8 +993,15 @@ impl<const D: usize> MdEngine<D> {
         let s = self.mixture.species();
         let row = me.species as usize * s;
         let (mut best, mut partner) = (me.prediction.crossing_time - self.now, NONE);
+        let sigma2_row = &self.sigma2[row..row + s];
         for &q in self.lists.of(p) {
-            let other = &self.particles[q as usize];
+            debug_assert!((q as usize) < self.particles.len());
+            // SAFETY: list entries are particle indices (`check_lists`); the bounds checks cost
+            // two compare-and-branch pairs per candidate in the hottest loop.
+            let other = unsafe { self.particles.get_unchecked(q as usize) };
+            debug_assert!((other.species as usize) < s);
+            // SAFETY: species are below `s` (checked when the engine is built).
+            let sigma2 = unsafe { *sigma2_row.get_unchecked(other.species as usize) };
             let dt = self.now - other.time;
             let mut r = [0.0; D];
             let mut v = [0.0; D];
@@ -959,7 +1010,7 @@ impl<const D: usize> MdEngine<D> {
                 r[k] = if IMAGES { minimum_image(x, self.box_len) } else { x };
                 v[k] = me.vel[k] - other.vel[k];
             }
-            Self::pair_test::<false>(&r, &v, self.sigma2[row + other.species as usize], q, &mut best, &mut partner);
+            Self::pair_test::<{ PairTest::BOUND_FIRST }>(&r, &v, sigma2, q, &mut best, &mut partner);
         }
         (best, partner)
     }
@@ -968,22 +1019,23 @@ impl<const D: usize> MdEngine<D> {
     /// closer than `σ_pq + shell`), from the cells around `p`'s centre; one-sided (the caller
     /// keeps the lists symmetric).
     fn collect_list(&mut self, p: usize) {
-        let mut found = std::mem::take(&mut self.scratch);
+        // Every candidate is written and the count advanced only for a listed one: no branch on
+        // the distance (about one candidate in six is listed, a branch mispredicted often).
+        let mut found = std::mem::take(&mut self.scratch.0);
+        found.resize(self.particles.len(), NONE);
+        let mut count = 0;
         let centre = self.lists.centre[p];
         let s = self.mixture.species();
         let row = self.particles[p].species as usize * s;
         let visit = |q: u32, other: &Particle<D>, shift: &[f64; D]| {
-            if q as usize != p {
-                let c = &self.lists.centre[q as usize];
-                let mut d2 = 0.0;
-                for k in 0..D {
-                    let x = centre[k] - c[k] - shift[k];
-                    d2 += x * x;
-                }
-                if d2 < self.lists.cutoff2[row + other.species as usize] {
-                    found.push(q);
-                }
+            let c = &self.lists.centre[q as usize];
+            let mut d2 = 0.0;
+            for k in 0..D {
+                let x = centre[k] - c[k] - shift[k];
+                d2 += x * x;
             }
+            found[count] = q;
+            count += ((d2 < self.lists.cutoff2[row + other.species as usize]) & (q as usize != p)) as usize;
         };
         let coord = &self.particles[p].coord;
         if self.pipeline.enabled {
@@ -992,11 +1044,10 @@ impl<const D: usize> MdEngine<D> {
         } else {
             self.grid.walk::<false>(&self.particles, coord, self.box_len, None, visit, |_| {});
         }
-        for &q in &found {
+        for &q in &found[..count] {
             self.lists.push(p, q);
         }
-        found.clear();
-        self.scratch = found;
+        self.scratch.0 = found;
     }
 
     /// `p` (up to date) reached the edge of its shell: new centre at its position (wrapped
@@ -1627,11 +1678,12 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    /// The branch-free pair test makes exactly the decisions of the branching one (the engine
-    /// picks either by density, and trajectories must not depend on the pick): random pairs
+    /// The branch-free and bound-first pair tests make exactly the decisions of the branching
+    /// one (the engine picks one by density and kind of scan, and trajectories must not depend
+    /// on the pick): random pairs
     /// near contact, approaching and receding, overlapping, grazing, and tangential to
     /// rounding, against infinite, finite and zero best times with tied partners.
-    fn branchless_pair_test_decides_as_the_branching_one<const D: usize>(seed: u64) {
+    fn pair_test_codings_decide_alike<const D: usize>(seed: u64) {
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
         let mut hits = 0;
         for case in 0..200_000 {
@@ -1656,10 +1708,15 @@ mod tests {
             let partner0 = if best0.is_finite() { rng.random_range(0..10u32) } else { NONE };
             let q = rng.random_range(0..10u32);
             let (mut best_a, mut partner_a) = (best0, partner0);
-            let (mut best_b, mut partner_b) = (best0, partner0);
-            MdEngine::<D>::pair_test::<false>(&r, &v, sigma2, q, &mut best_a, &mut partner_a);
-            MdEngine::<D>::pair_test::<true>(&r, &v, sigma2, q, &mut best_b, &mut partner_b);
-            assert_eq!((best_a.to_bits(), partner_a), (best_b.to_bits(), partner_b), "case {case}: r {r:?} v {v:?}");
+            MdEngine::<D>::pair_test::<{ PairTest::BRANCHING }>(&r, &v, sigma2, q, &mut best_a, &mut partner_a);
+            for (name, test) in [
+                ("branchless", MdEngine::<D>::pair_test::<{ PairTest::BRANCHLESS }> as fn(&[f64; D], &[f64; D], f64, u32, &mut f64, &mut u32)),
+                ("bound first", MdEngine::<D>::pair_test::<{ PairTest::BOUND_FIRST }>),
+            ] {
+                let (mut best_b, mut partner_b) = (best0, partner0);
+                test(&r, &v, sigma2, q, &mut best_b, &mut partner_b);
+                assert_eq!((best_a.to_bits(), partner_a), (best_b.to_bits(), partner_b), "{name}, case {case}: r {r:?} v {v:?}");
+            }
             hits += (partner_a != partner0) as usize;
         }
         // The cases exercise the hit branch, not only rejections.
@@ -1667,15 +1724,15 @@ mod tests {
     }
 
     #[test]
-    fn branchless_pair_test_decides_as_the_branching_one_disks() {
-        branchless_pair_test_decides_as_the_branching_one::<2>(1);
+    fn pair_test_codings_decide_alike_disks() {
+        pair_test_codings_decide_alike::<2>(1);
     }
 
     #[test]
-    fn branchless_pair_test_decides_as_the_branching_one_spheres() {
-        branchless_pair_test_decides_as_the_branching_one::<3>(2);
+    fn pair_test_codings_decide_alike_spheres() {
+        pair_test_codings_decide_alike::<3>(2);
     }
-    /// A tie at a positive time goes to the lower index, in both pair tests: the earliest
+    /// A tie at a positive time goes to the lower index, in every coding of the pair test: the earliest
     /// collision found does not depend on the order of the candidates (the interleaved and the
     /// cell-by-cell walks visit them in different orders).
     fn positive_time_ties_go_to_the_lower_index<const D: usize>(seed: u64) {
@@ -1687,13 +1744,17 @@ mod tests {
             let v: [f64; D] = std::array::from_fn(|_| 2.0 * rng.random::<f64>() - 1.0);
             let q = rng.random_range(1..1000u32);
             let (mut t, mut found) = (f64::INFINITY, NONE);
-            MdEngine::<D>::pair_test::<false>(&r, &v, sigma2, q, &mut t, &mut found);
+            MdEngine::<D>::pair_test::<{ PairTest::BRANCHING }>(&r, &v, sigma2, q, &mut t, &mut found);
             if found != q || t == 0.0 {
                 continue;
             }
             ties += 1;
-            for branchless in [false, true] {
-                let test = if branchless { MdEngine::<D>::pair_test::<true> } else { MdEngine::<D>::pair_test::<false> };
+            let tests: [fn(&[f64; D], &[f64; D], f64, u32, &mut f64, &mut u32); 3] = [
+                MdEngine::<D>::pair_test::<{ PairTest::BRANCHING }>,
+                MdEngine::<D>::pair_test::<{ PairTest::BRANCHLESS }>,
+                MdEngine::<D>::pair_test::<{ PairTest::BOUND_FIRST }>,
+            ];
+            for test in tests {
                 let (mut best, mut partner) = (t, q + 1);
                 test(&r, &v, sigma2, q, &mut best, &mut partner);
                 assert_eq!((best.to_bits(), partner), (t.to_bits(), q), "lower index loses the tie: r {r:?} v {v:?}");
