@@ -379,14 +379,29 @@ impl<const D: usize> Grid<D> {
         mut ask: impl FnMut(u32),
     ) {
         if !INTERLEAVED {
+            // The occupied cells are gathered without a branch (whether a cell is empty is a
+            // coin flip when dilute), then walked.
+            let mut firsts = [MaybeUninit::<u32>::uninit(); 27];
+            let mut shifts = [MaybeUninit::<[f64; D]>::uninit(); 27];
+            let mut occupied = 0usize;
             self.for_each_neighbour(coord, box_len, layer, |cell, shift| {
-                let mut q = self.head[cell];
-                while q != NONE {
-                    let particle = &particles[q as usize];
-                    visit(q, particle, shift);
-                    q = particle.next;
-                }
+                let q = self.head[cell];
+                firsts[occupied].write(q);
+                shifts[occupied].write(*shift);
+                occupied += (q != NONE) as usize;
             });
+            for i in 0..occupied {
+                // SAFETY: the entries below `occupied` are written.
+                let (mut q, shift) = unsafe { (firsts[i].assume_init(), shifts[i].assume_init()) };
+                loop {
+                    let particle = &particles[q as usize];
+                    visit(q, particle, &shift);
+                    q = particle.next;
+                    if q == NONE {
+                        break;
+                    }
+                }
+            }
             return;
         }
         // At most 3^d ≤ 27 lists; left uninitialised (zeroing them cost 10% of a dilute run).
@@ -395,13 +410,13 @@ impl<const D: usize> Grid<D> {
         let mut live = 0usize;
         self.for_each_neighbour(coord, box_len, layer, |cell, shift| {
             let q = self.head[cell];
-            if q != NONE {
-                prefetch(&particles[q as usize]);
-                ask(q);
-                cursor[live].write(q);
-                shifts[live].write(*shift);
-                live += 1;
-            }
+            // Without a branch, as above (an empty cell asks for particle 0, harmlessly).
+            let asked = if q == NONE { 0 } else { q };
+            prefetch(&particles[asked as usize]);
+            ask(asked);
+            cursor[live].write(q);
+            shifts[live].write(*shift);
+            live += (q != NONE) as usize;
         });
         while live > 0 {
             let mut i = 0;
