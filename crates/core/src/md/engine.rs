@@ -832,21 +832,18 @@ impl<const D: usize> MdEngine<D> {
         let coord = &self.particles[p].coord;
         let mut best = f64::INFINITY;
         let mut code = 0u32;
+        // Selects, not branches: the sign of each velocity component is a coin flip.
         for k in 0..D {
             let v = particle.vel[k];
             let c = coord[k] as usize;
-            let t = if v > 0.0 {
-                let upper = if c + 1 == self.grid.n { self.box_len } else { (c + 1) as f64 * self.grid.len };
-                (upper - particle.pos[k]) / v
-            } else if v < 0.0 {
-                (c as f64 * self.grid.len - particle.pos[k]) / v
-            } else {
-                f64::INFINITY
-            };
-            if t < best {
-                best = t;
-                code = 2 * k as u32 + (v > 0.0) as u32;
-            }
+            let up = v > 0.0;
+            let face = c + up as usize;
+            let boundary = if face == self.grid.n { self.box_len } else { face as f64 * self.grid.len };
+            let t = (boundary - particle.pos[k]) / v;
+            let t = if v == 0.0 { f64::INFINITY } else { t };
+            let earlier = t < best;
+            best = if earlier { t } else { best };
+            code = if earlier { 2 * k as u32 + up as u32 } else { code };
         }
         let prediction = &mut self.particles[p].prediction;
         prediction.crossing_time = self.now + best.max(0.0);
