@@ -77,9 +77,11 @@ impl PartialEq for Calendar {
     }
 }
 
+/// Evaluated without short-circuit branches, so that picking the earliest of a node's children
+/// compiles to conditional moves: which child is earliest is a coin flip.
 #[inline(always)]
 fn earlier(a: &Entry, b: &Entry) -> bool {
-    a.time < b.time || (a.time == b.time && a.owner < b.owner)
+    (a.time < b.time) | ((a.time == b.time) & (a.owner < b.owner))
 }
 
 impl Calendar {
