@@ -1306,6 +1306,8 @@ impl<const D: usize> MdEngine<D> {
         let target = self.collisions.saturating_add(max_collisions);
         let (start_collisions, start_events) = (self.collisions, self.events);
         let rebase_every = (REBASE_EVERY_N * self.particles.len() as u64).max(1024);
+        // The next multiple of `rebase_every` (a comparison per event, not a division).
+        let mut next_rebase = (self.events / rebase_every + 1) * rebase_every;
         let mut frozen = false;
         let mut oversampled = false;
         let mut seen_loads = u64::MAX;
@@ -1355,8 +1357,9 @@ impl<const D: usize> MdEngine<D> {
             self.now = time;
             self.process(p);
             self.events += 1;
-            if self.events % rebase_every == 0 {
+            if self.events == next_rebase {
                 self.rebase();
+                next_rebase += rebase_every;
             }
         }
         RunOutcome { collisions: self.collisions - start_collisions, events: self.events - start_events, frozen, oversampled }
