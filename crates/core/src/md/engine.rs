@@ -1008,11 +1008,12 @@ impl<const D: usize> MdEngine<D> {
         let sigma2_row = &self.sigma2[row..row + s];
         for &q in self.lists.of(p) {
             debug_assert!((q as usize) < self.particles.len());
-            // SAFETY: list entries are particle indices (`check_lists`); the bounds checks cost
-            // two compare-and-branch pairs per candidate in the hottest loop.
+            // SAFETY: list entries are particle indices (so built, validated when a checkpoint
+            // is loaded, checked by `check_lists`); the bounds checks cost two
+            // compare-and-branch pairs per candidate in the hottest loop.
             let other = unsafe { self.particles.get_unchecked(q as usize) };
             debug_assert!((other.species as usize) < s);
-            // SAFETY: species are below `s` (checked when the engine is built).
+            // SAFETY: species are below `s` (so built, validated when a checkpoint is loaded).
             let sigma2 = unsafe { *sigma2_row.get_unchecked(other.species as usize) };
             let dt = self.now - other.time;
             let mut r = [0.0; D];
