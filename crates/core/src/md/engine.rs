@@ -1694,6 +1694,17 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
+    type PairTestFn<const D: usize> = fn(&[f64; D], &[f64; D], f64, u32, &mut f64, &mut u32);
+
+    /// The three codings of the pair test, named.
+    fn pair_test_codings<const D: usize>() -> [(&'static str, PairTestFn<D>); 3] {
+        [
+            ("branching", MdEngine::<D>::pair_test::<{ PairTest::BRANCHING }>),
+            ("branchless", MdEngine::<D>::pair_test::<{ PairTest::BRANCHLESS }>),
+            ("bound first", MdEngine::<D>::pair_test::<{ PairTest::BOUND_FIRST }>),
+        ]
+    }
+
     /// The branch-free and bound-first pair tests make exactly the decisions of the branching
     /// one (the engine picks one by density and kind of scan, and trajectories must not depend
     /// on the pick): random pairs
@@ -1725,10 +1736,7 @@ mod tests {
             let q = rng.random_range(0..10u32);
             let (mut best_a, mut partner_a) = (best0, partner0);
             MdEngine::<D>::pair_test::<{ PairTest::BRANCHING }>(&r, &v, sigma2, q, &mut best_a, &mut partner_a);
-            for (name, test) in [
-                ("branchless", MdEngine::<D>::pair_test::<{ PairTest::BRANCHLESS }> as fn(&[f64; D], &[f64; D], f64, u32, &mut f64, &mut u32)),
-                ("bound first", MdEngine::<D>::pair_test::<{ PairTest::BOUND_FIRST }>),
-            ] {
+            for (name, test) in &pair_test_codings::<D>()[1..] {
                 let (mut best_b, mut partner_b) = (best0, partner0);
                 test(&r, &v, sigma2, q, &mut best_b, &mut partner_b);
                 assert_eq!((best_a.to_bits(), partner_a), (best_b.to_bits(), partner_b), "{name}, case {case}: r {r:?} v {v:?}");
@@ -1748,9 +1756,9 @@ mod tests {
     fn pair_test_codings_decide_alike_spheres() {
         pair_test_codings_decide_alike::<3>(2);
     }
-    /// A tie at a positive time goes to the lower index, in every coding of the pair test: the earliest
-    /// collision found does not depend on the order of the candidates (the interleaved and the
-    /// cell-by-cell walks visit them in different orders).
+    /// A tie at a positive time goes to the lower index, in every coding of the pair test: the
+    /// earliest collision found does not depend on the order of the candidates (the interleaved
+    /// and the cell-by-cell walks visit them in different orders).
     fn positive_time_ties_go_to_the_lower_index<const D: usize>(seed: u64) {
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
         let mut ties = 0;
@@ -1765,12 +1773,7 @@ mod tests {
                 continue;
             }
             ties += 1;
-            let tests: [fn(&[f64; D], &[f64; D], f64, u32, &mut f64, &mut u32); 3] = [
-                MdEngine::<D>::pair_test::<{ PairTest::BRANCHING }>,
-                MdEngine::<D>::pair_test::<{ PairTest::BRANCHLESS }>,
-                MdEngine::<D>::pair_test::<{ PairTest::BOUND_FIRST }>,
-            ];
-            for test in tests {
+            for (_, test) in pair_test_codings::<D>() {
                 let (mut best, mut partner) = (t, q + 1);
                 test(&r, &v, sigma2, q, &mut best, &mut partner);
                 assert_eq!((best.to_bits(), partner), (t.to_bits(), q), "lower index loses the tie: r {r:?} v {v:?}");
