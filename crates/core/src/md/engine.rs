@@ -1223,6 +1223,13 @@ impl<const D: usize> MdEngine<D> {
                     prefetch(&self.particles[if first == NONE { q } else { first as usize }]);
                 });
             }
+            if self.pipeline.enabled && self.lists.enabled() {
+                // The same with lists: `q`'s listed particles (its list's line was asked for a
+                // bucket ahead): spheres φ = 0.45 ×1.07–1.18 at N = 10⁵, ×1.07 at 10⁶.
+                for &r in self.lists.of(q) {
+                    prefetch(&self.particles[r as usize]);
+                }
+            }
             for x in [p, q] {
                 self.predict_move(x);
                 self.predict_collision_full(x);
@@ -1421,6 +1428,10 @@ impl<const D: usize> MdEngine<D> {
                     if collision {
                         self.prefetch_particle(q as usize);
                         self.calendar.prefetch_record(q as usize);
+                        if self.lists.enabled() {
+                            prefetch(&self.lists.len[q as usize]);
+                            prefetch(&self.lists.entries[q as usize * self.lists.capacity]);
+                        }
                     } else {
                         // The partner's counter, read to keep the prediction across the crossing.
                         prefetch((&self.particles[q as usize] as *const Particle<D> as *const u8).wrapping_add(64));
