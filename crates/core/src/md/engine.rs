@@ -1767,6 +1767,7 @@ mod tests {
     fn pair_test_codings_decide_alike_spheres() {
         pair_test_codings_decide_alike::<3>(2);
     }
+
     /// A tie at a positive time goes to the lower index, in every coding of the pair test: the
     /// earliest collision found does not depend on the order of the candidates (the interleaved
     /// and the cell-by-cell walks visit them in different orders).
