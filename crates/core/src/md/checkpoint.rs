@@ -7,7 +7,7 @@
 //! one, so that continuing it is bit-identical to never having stopped.
 
 use super::calendar::Calendar;
-use super::engine::{huge_page_vec, Grid, MdConfig, MdEngine, MdError, Particle, Placement, Prediction};
+use super::engine::{huge_page_copy, Grid, MdConfig, MdEngine, MdError, Particle, Placement, Prediction};
 use super::measure::{HistogramSnapshot, Measurements, PairHistograms, Series};
 use super::neighbours::NeighbourLists;
 use crate::mixture::Mixture;
@@ -337,8 +337,9 @@ impl<const D: usize> MdEngine<D> {
                 }
                 lists.centre.push(c);
             }
-            lists.len = r.u32s()?;
-            lists.entries = r.u32s()?;
+            lists.centre = huge_page_copy(&lists.centre);
+            lists.len = huge_page_copy(&r.u32s()?);
+            lists.entries = huge_page_copy(&r.u32s()?);
             let consistent = lists.len.len() == n
                 && lists.entries.len() == n.saturating_mul(lists.capacity)
                 && lists.len.iter().all(|&l| l as usize <= lists.capacity)
@@ -414,17 +415,15 @@ impl<const D: usize> MdEngine<D> {
             particle.coord = coord[k];
         }
         let calendar = Calendar::new(&predictions.iter().map(|e| e.key()).collect::<Vec<f64>>());
-        // Backed by huge pages, as a fresh engine's grid.
-        let mut backed_head = huge_page_vec(head.len());
-        backed_head.extend_from_slice(&head);
         Ok(MdEngine {
             mixture,
             config,
             rules,
             sigma2,
             box_len,
-            particles,
-            grid: Grid { n: grid_n, len: grid_len, head: backed_head },
+            // Backed by huge pages, as a fresh engine's arrays.
+            particles: huge_page_copy(&particles),
+            grid: Grid { n: grid_n, len: grid_len, head: huge_page_copy(&head) },
             calendar,
             now,
             origin,

@@ -610,6 +610,15 @@ pub(crate) fn huge_page_vec<T>(n: usize) -> Vec<T> {
     vec
 }
 
+/// A copy of `items` backed by huge pages when large (see [`huge_page_vec`]): arrays built
+/// elsewhere (the initial placement, a checkpoint) would otherwise run the event loop on small
+/// pages until, and every second renumbering after, they are swapped with a spare.
+pub(crate) fn huge_page_copy<T: Copy>(items: &[T]) -> Vec<T> {
+    let mut vec = huge_page_vec(items.len());
+    vec.extend_from_slice(items);
+    vec
+}
+
 /// `n` copies of `value`, backed by huge pages when large (see [`huge_page_vec`]).
 pub(crate) fn huge_page_filled<T: Clone>(n: usize, value: T) -> Vec<T> {
     let mut vec = huge_page_vec(n);
@@ -676,7 +685,7 @@ impl<const D: usize> MdEngine<D> {
             rules,
             sigma2,
             box_len,
-            particles,
+            particles: huge_page_copy(&particles),
             grid,
             calendar: Calendar::new(&[]),
             now: 0.0,

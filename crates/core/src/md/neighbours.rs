@@ -16,7 +16,7 @@
 //! Lists live in one flat array, `capacity` slots per particle; a list that overflows doubles
 //! every list's capacity (rare: capacities settle after the first rebuilds).
 
-use super::engine::NONE;
+use super::engine::{huge_page_filled, NONE};
 
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct NeighbourLists<const D: usize> {
@@ -49,10 +49,10 @@ impl<const D: usize> NeighbourLists<D> {
             shell,
             half_shell2: half * half,
             cutoff2: sigma.iter().map(|&s| (s + shell) * (s + shell)).collect(),
-            centre: vec![[0.0; D]; n],
+            centre: huge_page_filled(n, [0.0; D]),
             capacity: 16,
-            entries: vec![NONE; 16 * n],
-            len: vec![0; n],
+            entries: huge_page_filled(16 * n, NONE),
+            len: huge_page_filled(n, 0),
             spare: super::engine::Spare(Vec::new()),
             spare_len: super::engine::Spare(Vec::new()),
             spare_centre: super::engine::Spare(Vec::new()),
@@ -111,7 +111,7 @@ impl<const D: usize> NeighbourLists<D> {
         let old = self.capacity;
         let capacity = 2 * old;
         let n = self.len.len();
-        let mut entries = vec![NONE; capacity * n];
+        let mut entries = huge_page_filled(capacity * n, NONE);
         for p in 0..n {
             entries[p * capacity..p * capacity + old].copy_from_slice(&self.entries[p * old..(p + 1) * old]);
         }
