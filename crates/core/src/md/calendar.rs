@@ -13,7 +13,7 @@
 //! function of the keys alone (not of the bucket width or of the order of insertions): a
 //! calendar rebuilt from the same keys pops in the same order. Equality compares the keys.
 
-use super::engine::{huge_page_vec, NONE};
+use super::engine::{huge_page_filled, huge_page_vec, NONE};
 
 /// One heap entry: event time and the particle that owns it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -49,12 +49,25 @@ struct Pending {
 const WIDTH_EVENTS: f64 = 16.0;
 const PARTICLES_PER_BUCKET: usize = 8;
 
+/// Entries a bucket holds in its slot of the flat ring (four cache lines); more go to its
+/// spill list. Measured at N = 10⁵ … 10⁶, a bucket holds 16–32 entries (live and superseded)
+/// when it comes up: more than 32 in 0.2% of the buckets (spheres φ = 0.1, dilute disks), 2.5%
+/// (disks φ = 0.3), 15% (spheres φ = 0.45, where the rest rarely exceeds 48).
+const SLOTS_PER_BUCKET: usize = 32;
+
 #[derive(Clone, Debug)]
 pub(crate) struct Calendar {
     records: Vec<Record>,
     /// The current bucket's keys, `heap[0]` the earliest event.
     heap: Vec<Entry>,
-    ring: Vec<Vec<Pending>>,
+    /// The ring: bucket `b`'s first entries in `slots[b·SLOTS_PER_BUCKET..]`, its count in
+    /// `filed[b]`, the entries beyond the slot in `spill[b]`. One flat array on huge pages, so
+    /// that filing an entry costs one miss at an address known from the (small, cached)
+    /// count, where a vector per bucket cost its header's miss, then its end's, both on small
+    /// pages.
+    slots: Vec<Pending>,
+    filed: Vec<u32>,
+    spill: Vec<Vec<Pending>>,
     overflow: Vec<Pending>,
     /// Entries for later buckets not yet filed, with their bucket: filed together when the
     /// calendar next moves on (see [`Calendar::file_staged`]).
@@ -94,7 +107,9 @@ impl Calendar {
         let mut calendar = Calendar {
             records,
             heap: Vec::new(),
-            ring: vec![Vec::new(); buckets],
+            slots: huge_page_filled(buckets * SLOTS_PER_BUCKET, Pending { owner: NONE, stamp: 0 }),
+            filed: huge_page_filled(buckets, 0),
+            spill: vec![Vec::new(); buckets],
             overflow: Vec::new(),
             staged: Vec::new(),
             in_ring: 0,
@@ -122,15 +137,16 @@ impl Calendar {
         let ahead = if count > 0 { sum / count as f64 - first } else { 0.0 };
         let width = WIDTH_EVENTS * ahead / count.max(1) as f64;
         self.inv_width = if width > 0.0 && width.is_finite() { 1.0 / width } else { 1.0 };
-        for bucket in &mut self.ring {
-            bucket.clear();
+        self.filed.fill(0);
+        for spill in &mut self.spill {
+            spill.clear();
         }
         self.overflow.clear();
         self.staged.clear();
         self.heap.clear();
         self.in_ring = 0;
         self.current = if count > 0 { self.bucket_of(first) } else { 0 };
-        self.next_sweep = self.current + self.ring.len() as u64;
+        self.next_sweep = self.current + self.buckets() as u64;
         for (p, &time) in times.iter().enumerate() {
             let record = &mut self.records[p];
             record.time = f64::INFINITY;
@@ -138,6 +154,34 @@ impl Calendar {
             self.update(p, time);
         }
         self.loads += 1;
+    }
+
+    #[inline(always)]
+    fn buckets(&self) -> usize {
+        self.filed.len()
+    }
+
+    /// Appends an entry to the bucket at ring index `index`.
+    #[inline(always)]
+    fn file(&mut self, index: usize, pending: Pending) {
+        let count = self.filed[index] as usize;
+        if count < SLOTS_PER_BUCKET {
+            self.slots[index * SLOTS_PER_BUCKET + count] = pending;
+        } else {
+            self.spill[index].push(pending);
+        }
+        self.filed[index] += 1;
+        self.in_ring += 1;
+    }
+
+    /// The `i`-th entry of the bucket at ring index `index` (`i` below its count).
+    #[inline(always)]
+    fn filed_entry(&self, index: usize, i: usize) -> Pending {
+        if i < SLOTS_PER_BUCKET {
+            self.slots[index * SLOTS_PER_BUCKET + i]
+        } else {
+            self.spill[index][i - SLOTS_PER_BUCKET]
+        }
     }
 
     #[inline(always)]
@@ -163,14 +207,14 @@ impl Calendar {
     /// calendar moves on (keys are staged until then).
     #[inline(always)]
     pub fn owner_ahead(&self, ahead: u64, i: usize) -> Option<usize> {
-        let index = ((self.current + ahead) as usize) & (self.ring.len() - 1);
-        self.ring[index].get(i).map(|pending| pending.owner as usize)
+        let index = ((self.current + ahead) as usize) & (self.buckets() - 1);
+        (i < self.filed[index] as usize).then(|| self.filed_entry(index, i).owner as usize)
     }
 
     /// Entries filed in the bucket `ahead` buckets after the current one.
     #[inline(always)]
     pub fn filed_ahead(&self, ahead: u64) -> usize {
-        self.ring[((self.current + ahead) as usize) & (self.ring.len() - 1)].len()
+        self.filed[((self.current + ahead) as usize) & (self.buckets() - 1)] as usize
     }
 
     /// Asks for the line an update of `p`'s key reads first.
@@ -213,33 +257,34 @@ impl Calendar {
         self.records[p].stamp = stamp;
         if bucket != u64::MAX {
             // (No event: not filed anywhere until the next update.)
-            let index = (bucket as usize) & (self.ring.len() - 1);
-            crate::memory::prefetch(&self.ring[index]);
+            let index = (bucket as usize) & (self.buckets() - 1);
+            crate::memory::prefetch(&self.filed[index]);
             self.staged.push((bucket, Pending { owner: p as u32, stamp }));
         }
     }
 
     /// Files the staged entries into the ring (or the overflow). A key's bucket is random
     /// among ~N/8, so filing it at once costs two dependent misses once the ring outgrows the
-    /// caches (the bucket's header, then its end): measured 17% of the run time at N = 10⁶.
-    /// Staged, the header was asked for when the key was made, and the ends of all the
-    /// buckets filed together are asked for at once, so their misses overlap. Only the
+    /// caches (the bucket's count, then its end): measured 17% of the run time at N = 10⁶
+    /// (with a vector per bucket). Staged, the count was asked for when the key was made, and
+    /// the ends of all the buckets filed together are asked for at once, so their misses
+    /// overlap. Only the
     /// current bucket's order matters for the pop sequence and it never holds staged keys, so
     /// the events popped do not change.
     fn file_staged(&mut self) {
-        let horizon = self.current + self.ring.len() as u64;
-        let mask = self.ring.len() - 1;
+        let horizon = self.current + self.buckets() as u64;
+        let mask = self.buckets() - 1;
         for &(bucket, _) in &self.staged {
             if bucket < horizon {
-                let list = &self.ring[(bucket as usize) & mask];
-                crate::memory::prefetch(list.as_ptr().wrapping_add(list.len()));
+                let index = (bucket as usize) & mask;
+                let count = (self.filed[index] as usize).min(SLOTS_PER_BUCKET - 1);
+                crate::memory::prefetch(&self.slots[index * SLOTS_PER_BUCKET + count]);
             }
         }
         let mut staged = std::mem::take(&mut self.staged);
         for &(bucket, pending) in &staged {
             if bucket < horizon {
-                self.ring[(bucket as usize) & mask].push(pending);
-                self.in_ring += 1;
+                self.file((bucket as usize) & mask, pending);
             } else {
                 self.overflow.push(pending);
             }
@@ -273,25 +318,28 @@ impl Calendar {
                 self.sweep();
             }
         }
-        let index = (self.current as usize) & (self.ring.len() - 1);
-        let mut bucket = std::mem::take(&mut self.ring[index]);
-        self.in_ring -= bucket.len();
-        for pending in &bucket {
+        let index = (self.current as usize) & (self.buckets() - 1);
+        let count = self.filed[index] as usize;
+        self.in_ring -= count;
+        for i in 0..count {
+            let pending = self.filed_entry(index, i);
             let p = pending.owner as usize;
             let record = self.records[p];
             if record.stamp == pending.stamp && record.slot == NONE {
                 self.push_heap(p, record.time);
             }
         }
-        bucket.clear();
-        self.ring[index] = bucket;
+        self.filed[index] = 0;
+        if count > SLOTS_PER_BUCKET {
+            self.spill[index].clear();
+        }
         self.loads += 1;
         true
     }
 
     /// Files the overflow entries that now fall within the ring (or into the current bucket).
     fn sweep(&mut self) {
-        let horizon = self.current + self.ring.len() as u64;
+        let horizon = self.current + self.buckets() as u64;
         let mut overflow = std::mem::take(&mut self.overflow);
         overflow.retain(|pending| {
             let p = pending.owner as usize;
@@ -306,9 +354,8 @@ impl Calendar {
             if bucket <= self.current {
                 self.push_heap(p, record.time);
             } else {
-                let mask = self.ring.len() - 1;
-                self.ring[(bucket as usize) & mask].push(*pending);
-                self.in_ring += 1;
+                let mask = self.buckets() - 1;
+                self.file((bucket as usize) & mask, *pending);
             }
             false
         });
@@ -388,17 +435,19 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    /// The calendar pops in `(time, particle)` order under updates that, like the engine's,
-    /// never go before the current time: ties, far keys (overflow), infinite keys, and a reset
-    /// in the middle.
-    #[test]
-    fn pops_in_key_order_under_random_updates() {
-        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(7);
+    /// Pops `steps` events, checking each against a brute-force minimum, under updates that,
+    /// like the engine's, never go before the current time: ties (a fraction `ties` of the
+    /// updates on a grid of spacing `tie_step`), far keys (overflow), infinite keys, and a
+    /// reset in the middle. Returns whether any bucket outgrew its slot.
+    fn check_pop_order(seed: u64, ties: f64, tie_step: f64) -> bool {
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(seed);
         let n = 1000;
+        let steps = 200_000;
         let mut times: Vec<f64> = (0..n).map(|_| rng.random::<f64>()).collect();
         let mut calendar = Calendar::new(&times);
         let mut now = 0.0;
-        for step in 0..200_000 {
+        let mut spilled = false;
+        for step in 0..steps {
             let (time, owner) = calendar.top();
             let (best_owner, best_time) = times
                 .iter()
@@ -410,23 +459,23 @@ mod tests {
             if time.is_finite() {
                 now = time;
             }
-            // The popped particle and a random other one get new keys at or after now:
-            // often ties (quantised), sometimes far ahead or infinite.
+            // The popped particle and a random other one get new keys at or after now.
             for p in [owner, rng.random_range(0..n)] {
                 let u = rng.random::<f64>();
                 times[p] = if u < 0.02 {
                     f64::INFINITY
                 } else if u < 0.05 {
                     now + 1000.0 * rng.random::<f64>()
-                } else if u < 0.3 {
-                    now + (rng.random::<f64>() * 8.0).floor() * 0.001
+                } else if u < 0.05 + ties {
+                    now + (rng.random::<f64>() * 8.0).floor() * tie_step
                 } else {
                     now + rng.random::<f64>()
                 };
                 calendar.update(p, times[p]);
                 assert_eq!(calendar.time_of(p), times[p]);
             }
-            if step == 100_000 {
+            spilled |= calendar.spill.iter().any(|spill| !spill.is_empty());
+            if step == steps / 2 {
                 calendar.reset(&times);
             }
         }
@@ -435,5 +484,18 @@ mod tests {
             calendar.update(p, f64::INFINITY);
         }
         assert_eq!(calendar.top().0, f64::INFINITY);
+        spilled
+    }
+
+    #[test]
+    fn pops_in_key_order_under_random_updates() {
+        check_pop_order(7, 0.25, 0.001);
+    }
+
+    /// Half the keys on a grid finer than a bucket: buckets far beyond their slots, so the
+    /// spill lists are filed, read and emptied.
+    #[test]
+    fn pops_in_key_order_when_buckets_spill() {
+        assert!(check_pop_order(11, 0.5, 1e-6), "no bucket outgrew its slot: the spill path went untested");
     }
 }
