@@ -202,6 +202,19 @@ impl Calendar {
         (entry.time, entry.owner as usize)
     }
 
+    /// The owner of the earliest of the top event's children in the current bucket's heap,
+    /// other than `except` (for a hint: the likely next event once the top one is processed).
+    #[inline(always)]
+    pub fn runner_up(&self, except: u32) -> Option<usize> {
+        let mut best: Option<Entry> = None;
+        for entry in self.heap.iter().take(5).skip(1) {
+            if entry.owner != except && best.is_none_or(|b| earlier(entry, &b)) {
+                best = Some(*entry);
+            }
+        }
+        best.map(|entry| entry.owner as usize)
+    }
+
     /// The `i`-th particle filed in the bucket `ahead` buckets after the current one (some
     /// entries superseded), `None` past the end; the bucket lists change only when the
     /// calendar moves on (keys are staged until then).
@@ -485,6 +498,16 @@ mod tests {
         }
         assert_eq!(calendar.top().0, f64::INFINITY);
         spilled
+    }
+
+    /// The runner-up is the earliest key after the top one (skipping the excluded owner).
+    #[test]
+    fn runner_up_is_the_next_key() {
+        let mut calendar = Calendar::new(&[0.5, 0.1, 0.3, 0.2, f64::INFINITY]);
+        assert_eq!(calendar.top(), (0.1, 1));
+        assert_eq!(calendar.runner_up(NONE), Some(3));
+        assert_eq!(calendar.runner_up(3), Some(2));
+        assert_eq!(Calendar::new(&[0.4]).runner_up(NONE), None);
     }
 
     #[test]

@@ -1344,6 +1344,11 @@ impl<const D: usize> MdEngine<D> {
                     }
                 }
                 self.prefetch_step();
+                if !self.lists.enabled() {
+                    if let Some(next) = self.calendar.runner_up(self.particles[p].prediction.partner) {
+                        self.prefetch_scan(next);
+                    }
+                }
             }
             if time == f64::INFINITY && stop == f64::INFINITY {
                 // Nothing can ever happen (all particles at rest) and no time limit: stop.
@@ -1392,7 +1397,9 @@ impl<const D: usize> MdEngine<D> {
     /// Each stage is spread over the first `SPREAD` events of a bucket rather than issued in
     /// one burst when the bucket is loaded (+5–15% at N = 10⁵ and 10⁶).
     /// A third stage (the first particle of every neighbouring cell, one bucket ahead) cost
-    /// more than it saved: −15% at N = 10⁴, −3% at 10⁵, +2% at 10⁶.
+    /// more than it saved: −15% at N = 10⁴, −3% at 10⁵, +2% at 10⁶; asked for one event
+    /// ahead instead, for the likely next event only ([`MdEngine::prefetch_scan`]), the same
+    /// loads gain 2–16%.
     #[inline]
     fn prefetch_step(&mut self) {
         for k in 0..STAGES {
@@ -1464,6 +1471,28 @@ impl<const D: usize> MdEngine<D> {
                     }
                 }
             }
+        }
+    }
+
+    /// The first particle of every occupied cell that `p`'s coming event will scan (the heads
+    /// were asked for a bucket ahead), asked for one event ahead: the likely next event is
+    /// known, and its scan's first loads then overlap the current event.
+    #[inline(always)]
+    fn prefetch_scan(&self, p: usize) {
+        let particle = &self.particles[p];
+        let prediction = &particle.prediction;
+        let ask = |cell: usize, _: &[f64; D]| {
+            let first = self.grid.head[cell];
+            prefetch(&self.particles[if first == NONE { p } else { first as usize }]);
+        };
+        if prediction.collision_time <= prediction.crossing_time {
+            self.grid.for_each_neighbour(&particle.coord, self.box_len, None, ask);
+        } else {
+            let (axis, dir) = ((prediction.crossing / 2) as usize, if prediction.crossing % 2 == 1 { 1 } else { -1 });
+            let mut next = particle.coord;
+            let c = next[axis] as usize;
+            next[axis] = if dir > 0 { (c + 1) % self.grid.n } else { (c + self.grid.n - 1) % self.grid.n } as u32;
+            self.grid.for_each_neighbour(&next, self.box_len, Some((axis, dir)), ask);
         }
     }
 
