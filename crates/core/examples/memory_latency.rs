@@ -3,7 +3,8 @@
 //!
 //! A dependent chain of loads through a random cyclic permutation of 64-byte lines (each load's
 //! address comes from the previous one, so no two misses overlap) over working sets of 1 MiB to
-//! 512 MiB, with a huge-page hint as the engines use. Prints nanoseconds per load.
+//! 512 MiB (or to the MiB given as the first argument), with a huge-page hint as the engines
+//! use. Prints nanoseconds per load.
 
 use rand::{RngExt, SeedableRng};
 use std::time::Instant;
@@ -18,8 +19,9 @@ struct Line {
 fn main() {
     let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(1);
     println!("working set   ns per dependent load");
+    let largest: usize = std::env::args().nth(1).map(|a| a.parse().expect("largest working set: a whole number of MiB")).unwrap_or(512);
     let mut mib = 1usize;
-    while mib <= 512 {
+    while mib <= largest {
         let lines = mib * (1 << 20) / 64;
         let mut order: Vec<usize> = (0..lines).collect();
         for i in (1..lines).rev() {
