@@ -281,9 +281,8 @@ impl Calendar {
     /// caches (the bucket's count, then its end): measured 17% of the run time at N = 10⁶
     /// (with a vector per bucket). Staged, the count was asked for when the key was made, and
     /// the ends of all the buckets filed together are asked for at once, so their misses
-    /// overlap. Only the
-    /// current bucket's order matters for the pop sequence and it never holds staged keys, so
-    /// the events popped do not change.
+    /// overlap. Only the current bucket's order matters for the pop sequence and it never
+    /// holds staged keys, so the events popped do not change.
     fn file_staged(&mut self) {
         let horizon = self.current + self.buckets() as u64;
         let mask = self.buckets() - 1;

@@ -1463,11 +1463,8 @@ impl<const D: usize> MdEngine<D> {
                     if !collision {
                         // A crossing scans the layer beyond the next cell, outside these rows
                         // (+9% at N = 10⁶ for dilute disks, neutral at φ = 0.1 and 0.3).
-                        let (axis, dir) = ((prediction.crossing / 2) as usize, if prediction.crossing % 2 == 1 { 1 } else { -1 });
-                        let mut next = *coord;
-                        let c = coord[axis] as usize;
-                        next[axis] = if dir > 0 { (c + 1) % self.grid.n } else { (c + self.grid.n - 1) % self.grid.n } as u32;
-                        self.grid.for_each_neighbour(&next, self.box_len, Some((axis, dir)), |cell, _| prefetch(&self.grid.head[cell]));
+                        let (next, layer) = self.crossing_layer(p);
+                        self.grid.for_each_neighbour(&next, self.box_len, Some(layer), |cell, _| prefetch(&self.grid.head[cell]));
                     }
                 }
             }
@@ -1488,12 +1485,22 @@ impl<const D: usize> MdEngine<D> {
         if prediction.collision_time <= prediction.crossing_time {
             self.grid.for_each_neighbour(&particle.coord, self.box_len, None, ask);
         } else {
-            let (axis, dir) = ((prediction.crossing / 2) as usize, if prediction.crossing % 2 == 1 { 1 } else { -1 });
-            let mut next = particle.coord;
-            let c = next[axis] as usize;
-            next[axis] = if dir > 0 { (c + 1) % self.grid.n } else { (c + self.grid.n - 1) % self.grid.n } as u32;
-            self.grid.for_each_neighbour(&next, self.box_len, Some((axis, dir)), ask);
+            let (next, layer) = self.crossing_layer(p);
+            self.grid.for_each_neighbour(&next, self.box_len, Some(layer), ask);
         }
+    }
+
+    /// For `p`'s predicted crossing: the cell it will enter and the layer `(axis, ±1)` of that
+    /// cell's neighbourhood its scan will read (as [`MdEngine::cross`] scans it).
+    #[inline(always)]
+    fn crossing_layer(&self, p: usize) -> ([u32; D], (usize, i32)) {
+        let particle = &self.particles[p];
+        let code = particle.prediction.crossing;
+        let (axis, dir) = ((code / 2) as usize, if code % 2 == 1 { 1 } else { -1 });
+        let mut next = particle.coord;
+        let c = next[axis] as usize;
+        next[axis] = if dir > 0 { (c + 1) % self.grid.n } else { (c + self.grid.n - 1) % self.grid.n } as u32;
+        (next, (axis, dir))
     }
 
     /// Both lines of `p`'s record.
