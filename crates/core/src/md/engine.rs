@@ -1487,6 +1487,15 @@ impl<const D: usize> MdEngine<D> {
         } else {
             let (next, layer) = self.crossing_layer(p);
             self.grid.for_each_neighbour(&next, self.box_len, Some(layer), ask);
+            // The cell lists the crossing relinks: its neighbours in the old cell, the new
+            // cell's first particle (their links are on the records' second lines too).
+            let line2 = |q: u32| {
+                let q = if q == NONE { p } else { q as usize };
+                prefetch((&self.particles[q] as *const Particle<D> as *const u8).wrapping_add(64));
+            };
+            prefetch(&self.particles[if particle.prev == NONE { p } else { particle.prev as usize }]);
+            line2(particle.next);
+            line2(self.grid.head[self.grid.index(&next)]);
         }
     }
 
