@@ -1450,7 +1450,7 @@ impl<const D: usize> MdEngine<D> {
                         }
                     } else {
                         // The partner's counter, read to keep the prediction across the crossing.
-                        prefetch((&self.particles[q as usize] as *const Particle<D> as *const u8).wrapping_add(64));
+                        self.prefetch_second_line(q as usize);
                     }
                 }
                 if self.lists.enabled() {
@@ -1489,13 +1489,10 @@ impl<const D: usize> MdEngine<D> {
             self.grid.for_each_neighbour(&next, self.box_len, Some(layer), ask);
             // The cell lists the crossing relinks: its neighbours in the old cell, the new
             // cell's first particle (their links are on the records' second lines too).
-            let line2 = |q: u32| {
-                let q = if q == NONE { p } else { q as usize };
-                prefetch((&self.particles[q] as *const Particle<D> as *const u8).wrapping_add(64));
-            };
-            prefetch(&self.particles[if particle.prev == NONE { p } else { particle.prev as usize }]);
-            line2(particle.next);
-            line2(self.grid.head[self.grid.index(&next)]);
+            let or_self = |q: u32| if q == NONE { p } else { q as usize };
+            prefetch(&self.particles[or_self(particle.prev)]);
+            self.prefetch_second_line(or_self(particle.next));
+            self.prefetch_second_line(or_self(self.grid.head[self.grid.index(&next)]));
         }
     }
 
@@ -1515,9 +1512,14 @@ impl<const D: usize> MdEngine<D> {
     /// Both lines of `p`'s record.
     #[inline(always)]
     fn prefetch_particle(&self, p: usize) {
-        let record = &self.particles[p] as *const Particle<D> as *const u8;
-        prefetch(record);
-        prefetch(record.wrapping_add(64));
+        prefetch(&self.particles[p]);
+        self.prefetch_second_line(p);
+    }
+
+    /// The second line of `p`'s record (prediction, counter, cell coordinates, back link).
+    #[inline(always)]
+    fn prefetch_second_line(&self, p: usize) {
+        prefetch((&self.particles[p] as *const Particle<D> as *const u8).wrapping_add(64));
     }
 
     fn take_sample(&mut self) {
