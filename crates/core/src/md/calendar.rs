@@ -2,12 +2,13 @@
 //! 221, 615 (2007)).
 //!
 //! Time is cut into buckets of a fixed width; a ring of `nb` buckets covers the near future
-//! and an overflow list everything later. Only the *current* bucket is ordered, in a small
-//! indexed 4-ary min-heap; a key that moves to a later bucket is simply appended to that
-//! bucket's list (O(1), one or two cache lines, instead of a sift through a heap of N entries,
-//! which for large N is a cache miss per level). Entries are tagged with the particle's stamp
-//! at insertion; a later update bumps the stamp, so superseded entries are recognised and
-//! dropped when their bucket is reached. The overflow list is swept once per turn of the ring.
+//! and an overflow list everything later. Only the *current* bucket is ordered: its live
+//! entries are sorted when it comes up and popped in turn; a key that moves to a later bucket
+//! is simply appended to that bucket's list (O(1), one or two cache lines, instead of a sift
+//! through a heap of N entries, which for large N is a cache miss per level). Entries are
+//! tagged with the particle's stamp at insertion; every update bumps the stamp, so superseded
+//! entries are recognised and skipped when they are reached, in the ring and in the current
+//! bucket alike. The overflow list is swept once per turn of the ring.
 //!
 //! Keys are ordered by `(time, particle)`, a total order, so the sequence of events popped is a
 //! function of the keys alone (not of the bucket width or of the order of insertions): a
@@ -15,22 +16,23 @@
 
 use super::engine::{huge_page_filled, huge_page_vec, NONE};
 
-/// One heap entry: event time and the particle that owns it.
+/// An entry of the current bucket: event time, the particle that owns it and its stamp when
+/// the entry was made.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(16))]
-pub(crate) struct Entry {
-    pub time: f64,
-    pub owner: u32,
+struct Entry {
+    time: f64,
+    owner: u32,
+    stamp: u32,
 }
 
-/// A particle's key, its stamp (bumped whenever it gets a new bucket entry) and its index in
-/// the current bucket's heap (`NONE` when not there).
+/// A particle's key and its stamp (bumped at every update: an entry with an older stamp is
+/// superseded).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(16))]
 struct Record {
     time: f64,
     stamp: u32,
-    slot: u32,
 }
 
 /// A bucket entry: particle and its stamp when the entry was made. Superseded entries live at
@@ -58,8 +60,14 @@ const SLOTS_PER_BUCKET: usize = 32;
 #[derive(Clone, Debug)]
 pub(crate) struct Calendar {
     records: Vec<Record>,
-    /// The current bucket's keys, `heap[0]` the earliest event.
-    heap: Vec<Entry>,
+    /// The current bucket's entries in key order from `cursor` on (some superseded): the
+    /// earliest live one is the earliest event. A sorted run instead of the indexed 4-ary heap
+    /// it replaces: a bucket's ~16 entries are sorted once, popping is a step of the cursor,
+    /// and superseding an entry costs nothing here (the heap sifted on every removal and kept
+    /// every particle's index in it up to date): −7% to −13% of all the instructions per
+    /// collision at N = 10⁴.
+    current_entries: Vec<Entry>,
+    cursor: usize,
     /// The ring: bucket `b`'s first entries in `slots[b·SLOTS_PER_BUCKET..]`, its count in
     /// `filed[b]`, the entries beyond the slot in `spill[b]`. One flat array on huge pages, so
     /// that filing an entry costs one miss at an address known from the (small, cached)
@@ -79,7 +87,7 @@ pub(crate) struct Calendar {
     /// The overflow is swept when `current` reaches this bucket.
     next_sweep: u64,
     inv_width: f64,
-    /// Bumped whenever a bucket is moved into the heap (the engine then prefetches the
+    /// Bumped whenever a bucket becomes the current one (the engine then prefetches the
     /// particles of the buckets after it).
     pub(crate) loads: u64,
 }
@@ -90,8 +98,7 @@ impl PartialEq for Calendar {
     }
 }
 
-/// Evaluated without short-circuit branches, so that picking the earliest of a node's children
-/// compiles to conditional moves: which child is earliest is a coin flip.
+/// The key order `(time, owner)`, without short-circuit branches.
 #[inline(always)]
 fn earlier(a: &Entry, b: &Entry) -> bool {
     (a.time < b.time) | ((a.time == b.time) & (a.owner < b.owner))
@@ -103,10 +110,11 @@ impl Calendar {
         let n = times.len();
         let buckets = (n.next_power_of_two() / PARTICLES_PER_BUCKET).max(64);
         let mut records = huge_page_vec(n);
-        records.resize(n, Record { time: f64::INFINITY, stamp: 0, slot: NONE });
+        records.resize(n, Record { time: f64::INFINITY, stamp: 0 });
         let mut calendar = Calendar {
             records,
-            heap: Vec::new(),
+            current_entries: Vec::new(),
+            cursor: 0,
             slots: huge_page_filled(buckets * SLOTS_PER_BUCKET, Pending { owner: NONE, stamp: 0 }),
             filed: huge_page_filled(buckets, 0),
             spill: vec![Vec::new(); buckets],
@@ -143,14 +151,12 @@ impl Calendar {
         }
         self.overflow.clear();
         self.staged.clear();
-        self.heap.clear();
+        self.current_entries.clear();
+        self.cursor = 0;
         self.in_ring = 0;
         self.current = if count > 0 { self.bucket_of(first) } else { 0 };
         self.next_sweep = self.current + self.buckets() as u64;
         for (p, &time) in times.iter().enumerate() {
-            let record = &mut self.records[p];
-            record.time = f64::INFINITY;
-            record.slot = NONE;
             self.update(p, time);
         }
         self.loads += 1;
@@ -193,26 +199,31 @@ impl Calendar {
     /// The earliest event: `(time, particle)`; `(∞, 0)` when no particle has one.
     #[inline]
     pub fn top(&mut self) -> (f64, usize) {
-        while self.heap.is_empty() {
+        loop {
+            while let Some(entry) = self.current_entries.get(self.cursor) {
+                if self.is_live(entry) {
+                    return (entry.time, entry.owner as usize);
+                }
+                self.cursor += 1;
+            }
             if !self.advance() {
                 return (f64::INFINITY, 0);
             }
         }
-        let entry = self.heap[0];
-        (entry.time, entry.owner as usize)
     }
 
-    /// The owner of the earliest of the top event's children in the current bucket's heap,
-    /// other than `except` (for a hint: the likely next event once the top one is processed).
+    #[inline(always)]
+    fn is_live(&self, entry: &Entry) -> bool {
+        self.records[entry.owner as usize].stamp == entry.stamp
+    }
+
+    /// The owner of the next live entry after the top one in the current bucket, other than
+    /// `except`, among the next few (for a hint: the likely next event once the top one is
+    /// processed, `except` being the top event's partner, whose key is about to change).
     #[inline(always)]
     pub fn runner_up(&self, except: u32) -> Option<usize> {
-        let mut best: Option<Entry> = None;
-        for entry in self.heap.iter().take(5).skip(1) {
-            if entry.owner != except && best.is_none_or(|b| earlier(entry, &b)) {
-                best = Some(*entry);
-            }
-        }
-        best.map(|entry| entry.owner as usize)
+        let after = self.current_entries.get(self.cursor + 1..)?;
+        after.iter().take(4).find(|entry| entry.owner != except && self.is_live(entry)).map(|entry| entry.owner as usize)
     }
 
     /// The `i`-th particle filed in the bucket `ahead` buckets after the current one (some
@@ -245,29 +256,18 @@ impl Calendar {
     /// Sets particle `p`'s event time (≥ the current time; infinite: none).
     #[inline]
     pub fn update(&mut self, p: usize, time: f64) {
-        let old = self.records[p];
-        self.records[p].time = time;
+        let stamp = self.records[p].stamp.wrapping_add(1);
+        self.records[p] = Record { time, stamp };
         let bucket = if time.is_finite() { self.bucket_of(time) } else { u64::MAX };
         if bucket <= self.current {
-            if old.slot != NONE {
-                let index = old.slot as usize;
-                self.heap[index].time = time;
-                if time < old.time {
-                    self.sift_up(index);
-                } else {
-                    self.sift_down(index);
-                }
-            } else {
-                self.records[p].stamp = old.stamp.wrapping_add(1);
-                self.push_heap(p, time);
-            }
+            // Rare (a key within ~16 events): into its place in the sorted run, at or after the
+            // cursor since no key is earlier than the current time.
+            let entry = Entry { time, owner: p as u32, stamp };
+            let tail = &self.current_entries[self.cursor..];
+            let at = self.cursor + tail.partition_point(|e| earlier(e, &entry));
+            self.current_entries.insert(at, entry);
             return;
         }
-        if old.slot != NONE {
-            self.remove_heap(old.slot as usize);
-        }
-        let stamp = old.stamp.wrapping_add(1);
-        self.records[p].stamp = stamp;
         if bucket != u64::MAX {
             // (No event: not filed anywhere until the next update.)
             let index = (bucket as usize) & (self.buckets() - 1);
@@ -308,6 +308,8 @@ impl Calendar {
     /// Moves to the next bucket holding entries (or jumps to the earliest overflow bucket);
     /// false when no particle has an event.
     fn advance(&mut self) -> bool {
+        self.current_entries.clear();
+        self.cursor = 0;
         self.file_staged();
         if self.in_ring == 0 {
             // Only the overflow can hold live entries: jump to its earliest bucket.
@@ -335,18 +337,33 @@ impl Calendar {
         self.in_ring -= count;
         for i in 0..count {
             let pending = self.filed_entry(index, i);
-            let p = pending.owner as usize;
-            let record = self.records[p];
-            if record.stamp == pending.stamp && record.slot == NONE {
-                self.push_heap(p, record.time);
+            let record = self.records[pending.owner as usize];
+            if record.stamp == pending.stamp {
+                self.current_entries.push(Entry { time: record.time, owner: pending.owner, stamp: pending.stamp });
             }
         }
         self.filed[index] = 0;
         if count > SLOTS_PER_BUCKET {
             self.spill[index].clear();
         }
+        self.sort_current();
         self.loads += 1;
         true
+    }
+
+    /// Sorts the current bucket's entries by key (insertion sort: ~16 entries, most of them
+    /// live, in no particular order).
+    fn sort_current(&mut self) {
+        let entries = &mut self.current_entries[self.cursor..];
+        for i in 1..entries.len() {
+            let entry = entries[i];
+            let mut j = i;
+            while j > 0 && earlier(&entry, &entries[j - 1]) {
+                entries[j] = entries[j - 1];
+                j -= 1;
+            }
+            entries[j] = entry;
+        }
     }
 
     /// Files the overflow entries that now fall within the ring (or into the current bucket).
@@ -364,7 +381,7 @@ impl Calendar {
                 return true;
             }
             if bucket <= self.current {
-                self.push_heap(p, record.time);
+                self.current_entries.push(Entry { time: record.time, owner: pending.owner, stamp: pending.stamp });
             } else {
                 let mask = self.buckets() - 1;
                 self.file((bucket as usize) & mask, *pending);
@@ -373,72 +390,6 @@ impl Calendar {
         });
         self.overflow = overflow;
         self.next_sweep = horizon;
-    }
-
-    #[inline]
-    fn push_heap(&mut self, p: usize, time: f64) {
-        let index = self.heap.len();
-        self.heap.push(Entry { time, owner: p as u32 });
-        self.sift_up(index);
-    }
-
-    #[inline]
-    fn remove_heap(&mut self, index: usize) {
-        let owner = self.heap[index].owner as usize;
-        self.records[owner].slot = NONE;
-        let last = self.heap.pop().expect("heap holds the entry");
-        if index < self.heap.len() {
-            self.heap[index] = last;
-            self.records[last.owner as usize].slot = index as u32;
-            self.sift_up(index);
-            let index = self.records[last.owner as usize].slot as usize;
-            self.sift_down(index);
-        }
-    }
-
-    #[inline]
-    fn sift_up(&mut self, mut index: usize) {
-        let entry = self.heap[index];
-        while index > 0 {
-            let parent = (index - 1) / 4;
-            let above = self.heap[parent];
-            if !earlier(&entry, &above) {
-                break;
-            }
-            self.heap[index] = above;
-            self.records[above.owner as usize].slot = index as u32;
-            index = parent;
-        }
-        self.heap[index] = entry;
-        self.records[entry.owner as usize].slot = index as u32;
-    }
-
-    #[inline]
-    fn sift_down(&mut self, mut index: usize) {
-        let n = self.heap.len();
-        let entry = self.heap[index];
-        loop {
-            let first = 4 * index + 1;
-            if first >= n {
-                break;
-            }
-            let last = (first + 4).min(n);
-            let mut best = first;
-            for child in first + 1..last {
-                if earlier(&self.heap[child], &self.heap[best]) {
-                    best = child;
-                }
-            }
-            if !earlier(&self.heap[best], &entry) {
-                break;
-            }
-            let below = self.heap[best];
-            self.heap[index] = below;
-            self.records[below.owner as usize].slot = index as u32;
-            index = best;
-        }
-        self.heap[index] = entry;
-        self.records[entry.owner as usize].slot = index as u32;
     }
 }
 
