@@ -26,6 +26,14 @@ struct Entry {
     stamp: u32,
 }
 
+impl Entry {
+    /// The current-bucket entry of a live bucket entry whose owner's key is `time`.
+    #[inline(always)]
+    fn live(pending: Pending, time: f64) -> Self {
+        Entry { time, owner: pending.owner, stamp: pending.stamp }
+    }
+}
+
 /// A particle's key and its stamp (bumped at every update: an entry with an older stamp is
 /// superseded).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -339,7 +347,7 @@ impl Calendar {
             let pending = self.filed_entry(index, i);
             let record = self.records[pending.owner as usize];
             if record.stamp == pending.stamp {
-                self.current_entries.push(Entry { time: record.time, owner: pending.owner, stamp: pending.stamp });
+                self.current_entries.push(Entry::live(pending, record.time));
             }
         }
         self.filed[index] = 0;
@@ -354,7 +362,7 @@ impl Calendar {
     /// Sorts the current bucket's entries by key (insertion sort: ~16 entries, most of them
     /// live, in no particular order).
     fn sort_current(&mut self) {
-        let entries = &mut self.current_entries[self.cursor..];
+        let entries = &mut self.current_entries[..];
         for i in 1..entries.len() {
             let entry = entries[i];
             let mut j = i;
@@ -381,7 +389,7 @@ impl Calendar {
                 return true;
             }
             if bucket <= self.current {
-                self.current_entries.push(Entry { time: record.time, owner: pending.owner, stamp: pending.stamp });
+                self.current_entries.push(Entry::live(*pending, record.time));
             } else {
                 let mask = self.buckets() - 1;
                 self.file((bucket as usize) & mask, *pending);
