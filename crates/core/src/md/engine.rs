@@ -1133,28 +1133,20 @@ impl<const D: usize> MdEngine<D> {
 
     /// Moves `p` (up to date) into the next cell along its predicted crossing.
     fn cross(&mut self, p: usize) {
-        let code = self.particles[p].prediction.crossing;
-        let axis = (code / 2) as usize;
-        let up = code % 2 == 1;
+        let (next, layer) = self.crossing_layer(p);
+        let axis = layer.0;
         self.remove_from_cell(p);
+        // Through a face of the box: the position moves to the periodic image in the new cell.
         let c = self.particles[p].coord[axis] as usize;
-        if up {
-            if c + 1 == self.grid.n {
-                self.particles[p].coord[axis] = 0;
-                self.particles[p].pos[axis] -= self.box_len;
-            } else {
-                self.particles[p].coord[axis] = (c + 1) as u32;
-            }
-        } else if c == 0 {
-            self.particles[p].coord[axis] = (self.grid.n - 1) as u32;
+        if layer.1 > 0 && c + 1 == self.grid.n {
+            self.particles[p].pos[axis] -= self.box_len;
+        } else if layer.1 < 0 && c == 0 {
             self.particles[p].pos[axis] += self.box_len;
-        } else {
-            self.particles[p].coord[axis] = (c - 1) as u32;
         }
+        self.particles[p].coord = next;
         self.insert_in_cell(p);
         self.predict_crossing(p);
         if self.prediction_valid(p) {
-            let layer = (axis, if up { 1 } else { -1 });
             let stored = &self.particles[p].prediction;
             let (best0, partner0) = (stored.collision_time - self.now, stored.partner);
             let (best, partner) = self.scan(p, Some(layer), best0, partner0);
