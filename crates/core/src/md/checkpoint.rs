@@ -415,6 +415,7 @@ impl<const D: usize> MdEngine<D> {
             particle.coord = coord[k];
         }
         let calendar = Calendar::new(&predictions.iter().map(|e| e.key()).collect::<Vec<f64>>());
+        let pipeline = super::engine::Pipeline::new(n, std::mem::size_of::<super::engine::Particle<D>>(), lists.enabled());
         Ok(MdEngine {
             mixture,
             config,
@@ -447,7 +448,8 @@ impl<const D: usize> MdEngine<D> {
             lists,
             scratch: super::engine::Spare(Vec::new()),
             spare: super::engine::Spare(Vec::new()),
-            pipeline: super::engine::Pipeline::new(n, std::mem::size_of::<super::engine::Particle<D>>()),
+            pipeline,
+            codegen: super::engine::Codegen::detect(),
         })
     }
 }

@@ -518,6 +518,7 @@ pub struct MdEngine<const D: usize> {
     pub(crate) spare: Spare<Particle<D>>,
     /// Where the prefetch pipeline stands in the buckets ahead.
     pub(crate) pipeline: Pipeline,
+    pub(crate) codegen: Codegen,
 }
 
 /// The prefetch pipeline: whether it runs (a function of N, rebuilt with every engine) and its
@@ -535,13 +536,48 @@ pub(crate) struct Pipeline {
 }
 
 impl Pipeline {
-    /// The pipeline of an engine of `particles` records of `record_bytes` each.
-    pub fn new(particles: usize, record_bytes: usize) -> Self {
-        Pipeline { enabled: particles * record_bytes > LARGE_STATE_BYTES, ..Pipeline::default() }
+    /// The pipeline of an engine of `particles` records of `record_bytes` each, on neighbour
+    /// lists or on cells.
+    pub fn new(particles: usize, record_bytes: usize, lists: bool) -> Self {
+        let threshold = if lists { LARGE_STATE_BYTES_LISTS } else { LARGE_STATE_BYTES };
+        Pipeline { enabled: particles * record_bytes > threshold, ..Pipeline::default() }
     }
 }
 
 impl PartialEq for Pipeline {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+/// Which compilation of the collision searches runs (the candidate loops, about two thirds of
+/// the instructions of an event): the wide one, compiled for x86-64 with AVX2 (three-operand
+/// encodings: no register copies; 256-bit loads), when the processor has it, or the portable
+/// one. Both do the same arithmetic in the same order (no fused multiply-add is enabled, and
+/// Rust never contracts), so trajectories are bit-identical either way. Chosen per engine
+/// (detected when it is built or loaded; tests run both); ignored by equality and checkpoints.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Codegen {
+    pub wide: bool,
+}
+
+impl Codegen {
+    /// The wide compilation where the processor supports it.
+    pub fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        let wide = std::is_x86_feature_detected!("avx")
+            && std::is_x86_feature_detected!("avx2")
+            && std::is_x86_feature_detected!("bmi1")
+            && std::is_x86_feature_detected!("bmi2")
+            && std::is_x86_feature_detected!("lzcnt")
+            && std::is_x86_feature_detected!("popcnt");
+        #[cfg(not(target_arch = "x86_64"))]
+        let wide = false;
+        Codegen { wide }
+    }
+}
+
+impl PartialEq for Codegen {
     fn eq(&self, _: &Self) -> bool {
         true
     }
@@ -560,9 +596,18 @@ const SPREAD: usize = 8;
 /// a collision partner's first candidates) and walks the cells' lists interleaved
 /// ([`Grid::walk`]): below, the state is in the caches and the hints only cost instructions.
 /// Measured (md_smoke, median of 3 paired runs, both on against both off): N = 10³ spheres
-/// φ = 0.1 ×0.83; N = 10⁴ (1.3 MB) spheres φ = 0.1 ×0.83, 0.45 ×1.0, disks φ = 0.3 ×0.95;
-/// N = 3·10⁴ (3.8 MB) spheres φ = 0.1 ×1.22; N = 10⁵ ×1.5–1.8.
+/// φ = 0.1 ×0.83; N = 10⁴ (1.3 MB) spheres φ = 0.1 ×0.83, 0.45 (lists; since then see
+/// [`LARGE_STATE_BYTES_LISTS`]) ×1.0, disks φ = 0.3 ×0.95; N = 3·10⁴ (3.8 MB) spheres φ = 0.1
+/// ×1.22; N = 10⁵ ×1.5–1.8.
 const LARGE_STATE_BYTES: usize = 2 << 20;
+
+/// The same with neighbour lists, where an event reads ~12 listed records the pipeline can
+/// ask for a bucket ahead: beyond the 512 KiB L2 of this project's machine. Measured in one
+/// process (`examples/codegen_ab.rs`'s method: two copies of one engine on the same
+/// trajectory, alternated, 16 rounds of 10 collisions per particle), pipeline on against off,
+/// spheres φ = 0.45 on a slow host: N = 10³ (128 KiB) ×0.89, 3000 (384 KiB) ×0.99, 10⁴
+/// (1.3 MB) ×1.22.
+const LARGE_STATE_BYTES_LISTS: usize = 512 << 10;
 
 /// A buffer kept only to be reused (its contents mean nothing): a renumbering permutes the
 /// particles into it and swaps, instead of allocating (and the kernel zeroing, and backing
@@ -589,9 +634,13 @@ impl<T> Spare<T> {
     }
 }
 
+/// One field of four particle records in the lanes of an AVX register (lane l from `o[l]`).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn gather<const D: usize>(o: &[&Particle<D>; 4], field: impl Fn(&Particle<D>) -> f64) -> std::arch::x86_64::__m256d {
+    std::arch::x86_64::_mm256_set_pd(field(o[3]), field(o[2]), field(o[1]), field(o[0]))
+}
 
-/// An empty vector with room for `n` items, backed by huge pages when large (the event loop's
-/// random accesses then miss the TLB far less once the state outgrows the caches).
 /// The periodic image of a coordinate difference `x` nearest to 0 (for |x| < 3L/2).
 #[inline(always)]
 fn minimum_image(x: f64, box_len: f64) -> f64 {
@@ -604,6 +653,8 @@ fn minimum_image(x: f64, box_len: f64) -> f64 {
     }
 }
 
+/// An empty vector with room for `n` items, backed by huge pages when large (the event loop's
+/// random accesses then miss the TLB far less once the state outgrows the caches).
 pub(crate) fn huge_page_vec<T>(n: usize) -> Vec<T> {
     let mut vec = Vec::with_capacity(n);
     crate::memory::advise_huge_pages(vec.spare_capacity_mut());
@@ -679,6 +730,7 @@ impl<const D: usize> MdEngine<D> {
         };
         let grid = Grid { n: grid_n, len: box_len / grid_n as f64, head: huge_page_filled(grid_n.pow(D as u32), NONE) };
         let measurements = Measurements::new(mixture, &config, box_len, n);
+        let pipeline = Pipeline::new(n, std::mem::size_of::<Particle<D>>(), lists.enabled());
         let mut engine = MdEngine {
             mixture: mixture.clone(),
             config,
@@ -699,7 +751,8 @@ impl<const D: usize> MdEngine<D> {
             lists,
             scratch: Spare(Vec::new()),
             spare: Spare(Vec::new()),
-            pipeline: Pipeline::new(n, std::mem::size_of::<Particle<D>>()),
+            pipeline,
+            codegen: Codegen::detect(),
         };
         for p in 0..n {
             let coord = engine.grid.coord_of(&engine.particles[p].pos);
@@ -969,6 +1022,34 @@ impl<const D: usize> MdEngine<D> {
         &self,
         p: usize,
         layer: Option<(usize, i32)>,
+        best: f64,
+        partner: u32,
+    ) -> (f64, u32) {
+        #[cfg(target_arch = "x86_64")]
+        if self.codegen.wide {
+            // SAFETY: `wide` only where the processor has the features (`Codegen::detect`).
+            return unsafe { self.scan_cells_wide::<TEST, INTERLEAVED>(p, layer, best, partner) };
+        }
+        self.scan_cells_portable::<TEST, INTERLEAVED>(p, layer, best, partner)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx,avx2,bmi1,bmi2,lzcnt,popcnt")]
+    unsafe fn scan_cells_wide<const TEST: u8, const INTERLEAVED: bool>(
+        &self,
+        p: usize,
+        layer: Option<(usize, i32)>,
+        best: f64,
+        partner: u32,
+    ) -> (f64, u32) {
+        self.scan_cells_portable::<TEST, INTERLEAVED>(p, layer, best, partner)
+    }
+
+    #[inline(always)]
+    fn scan_cells_portable<const TEST: u8, const INTERLEAVED: bool>(
+        &self,
+        p: usize,
+        layer: Option<(usize, i32)>,
         mut best: f64,
         mut partner: u32,
     ) -> (f64, u32) {
@@ -998,11 +1079,46 @@ impl<const D: usize> MdEngine<D> {
         // least 4 cells per side, every separation is below one cell + shell < L/2, where the
         // image shift changes nothing (same numbers, 1/3 fewer instructions per candidate).
         let n = self.grid.n as u32;
-        if n >= 4 && self.particles[p].coord.iter().all(|&c| c >= 1 && c + 2 <= n) {
+        let interior = n >= 4 && self.particles[p].coord.iter().all(|&c| c >= 1 && c + 2 <= n);
+        #[cfg(target_arch = "x86_64")]
+        if self.codegen.wide {
+            // SAFETY: `wide` only where the processor has the features (`Codegen::detect`).
+            return unsafe {
+                if interior {
+                    self.scan_list_wide::<false>(p)
+                } else {
+                    self.scan_list_wide::<true>(p)
+                }
+            };
+        }
+        if interior {
             self.scan_list_with::<false>(p)
         } else {
             self.scan_list_with::<true>(p)
         }
+    }
+
+    /// Separation `r = r_p − r_q` (nearest image if `IMAGES`), relative velocity and `σ_pq²`
+    /// of `p` (up to date, its record `me`) and its listed `q`.
+    #[inline(always)]
+    fn list_candidate<const IMAGES: bool>(&self, me: &Particle<D>, q: u32, sigma2_row: &[f64]) -> ([f64; D], [f64; D], f64) {
+        debug_assert!((q as usize) < self.particles.len());
+        // SAFETY: list entries are particle indices (so built, validated when a checkpoint
+        // is loaded, checked by `check_lists`); the bounds checks cost two
+        // compare-and-branch pairs per candidate in the hottest loop.
+        let other = unsafe { self.particles.get_unchecked(q as usize) };
+        debug_assert!((other.species as usize) < sigma2_row.len());
+        // SAFETY: species are below `s` (so built, validated when a checkpoint is loaded).
+        let sigma2 = unsafe { *sigma2_row.get_unchecked(other.species as usize) };
+        let dt = self.now - other.time;
+        let mut r = [0.0; D];
+        let mut v = [0.0; D];
+        for k in 0..D {
+            let x = me.pos[k] - (other.pos[k] + other.vel[k] * dt);
+            r[k] = if IMAGES { minimum_image(x, self.box_len) } else { x };
+            v[k] = me.vel[k] - other.vel[k];
+        }
+        (r, v, sigma2)
     }
 
     /// The search starts from `p`'s (already predicted) rebuild time, after Smallenburg's
@@ -1016,22 +1132,82 @@ impl<const D: usize> MdEngine<D> {
         let (mut best, mut partner) = (me.prediction.crossing_time - self.now, NONE);
         let sigma2_row = &self.sigma2[row..row + s];
         for &q in self.lists.of(p) {
-            debug_assert!((q as usize) < self.particles.len());
-            // SAFETY: list entries are particle indices (so built, validated when a checkpoint
-            // is loaded, checked by `check_lists`); the bounds checks cost two
-            // compare-and-branch pairs per candidate in the hottest loop.
-            let other = unsafe { self.particles.get_unchecked(q as usize) };
-            debug_assert!((other.species as usize) < s);
-            // SAFETY: species are below `s` (so built, validated when a checkpoint is loaded).
-            let sigma2 = unsafe { *sigma2_row.get_unchecked(other.species as usize) };
-            let dt = self.now - other.time;
-            let mut r = [0.0; D];
-            let mut v = [0.0; D];
+            let (r, v, sigma2) = self.list_candidate::<IMAGES>(&me, q, sigma2_row);
+            Self::pair_test::<{ PairTest::BOUND_FIRST }>(&r, &v, sigma2, q, &mut best, &mut partner);
+        }
+        (best, partner)
+    }
+
+    /// [`MdEngine::scan_list_with`] with the pair test's bound evaluated for four candidates
+    /// at once, in the lanes of AVX registers: the same operations in the same order per lane
+    /// (so the same numbers). The few candidates that pass it are tested one by one, in list
+    /// order, with the best so far; the bound was evaluated with the best at the start of the
+    /// group, which is no earlier, and passes every candidate the later best would.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx,avx2,bmi1,bmi2,lzcnt,popcnt")]
+    unsafe fn scan_list_wide<const IMAGES: bool>(&self, p: usize) -> (f64, u32) {
+        use std::arch::x86_64::*;
+        let me = self.particles[p];
+        let s = self.mixture.species();
+        let row = me.species as usize * s;
+        let (mut best, mut partner) = (me.prediction.crossing_time - self.now, NONE);
+        let sigma2_row = &self.sigma2[row..row + s];
+        let list = self.lists.of(p);
+        let mut groups = list.chunks_exact(4);
+        let now = _mm256_set1_pd(self.now);
+        let half = _mm256_set1_pd(0.5 * self.box_len);
+        let minus_half = _mm256_set1_pd(-0.5 * self.box_len);
+        let box_len = _mm256_set1_pd(self.box_len);
+        let zero = _mm256_setzero_pd();
+        for group in &mut groups {
+            // SAFETY: list entries are particle indices and species below `s` (see
+            // `list_candidate`).
+            let o: [&Particle<D>; 4] = std::array::from_fn(|l| self.particles.get_unchecked(group[l] as usize));
+            let dt = _mm256_sub_pd(now, gather(&o, |e| e.time));
+            let (mut b, mut r2) = (zero, zero);
+            let mut separation = [zero; D];
+            let mut velocity = [zero; D];
             for k in 0..D {
-                let x = me.pos[k] - (other.pos[k] + other.vel[k] * dt);
-                r[k] = if IMAGES { minimum_image(x, self.box_len) } else { x };
-                v[k] = me.vel[k] - other.vel[k];
+                let vel = gather(&o, |e| e.vel[k]);
+                let mut x = _mm256_sub_pd(_mm256_set1_pd(me.pos[k]), _mm256_add_pd(gather(&o, |e| e.pos[k]), _mm256_mul_pd(vel, dt)));
+                if IMAGES {
+                    // minimum_image: x − L above L/2, x + L below −L/2 (exclusive).
+                    let below = _mm256_cmp_pd::<_CMP_LT_OQ>(x, minus_half);
+                    let above = _mm256_cmp_pd::<_CMP_GT_OQ>(x, half);
+                    x = _mm256_blendv_pd(x, _mm256_add_pd(x, box_len), below);
+                    x = _mm256_blendv_pd(x, _mm256_sub_pd(x, box_len), above);
+                }
+                let v = _mm256_sub_pd(_mm256_set1_pd(me.vel[k]), vel);
+                separation[k] = x;
+                velocity[k] = v;
+                b = _mm256_add_pd(b, _mm256_mul_pd(x, v));
+                r2 = _mm256_add_pd(r2, _mm256_mul_pd(x, x));
             }
+            let sigma2 = gather(&o, |e| *sigma2_row.get_unchecked(e.species as usize));
+            let gap = _mm256_sub_pd(r2, sigma2);
+            let lower = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(-2.0), b), _mm256_set1_pd(best));
+            let pass = _mm256_or_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(gap, lower), _mm256_cmp_pd::<_CMP_LE_OQ>(gap, zero));
+            let mut lanes = _mm256_movemask_pd(pass) as u32;
+            if lanes != 0 {
+                // About one candidate in five passes: its lanes are read back, not recomputed.
+                let mut r = [[0.0; 4]; D];
+                let mut v = [[0.0; 4]; D];
+                let mut sigma2_lanes = [0.0; 4];
+                for k in 0..D {
+                    _mm256_storeu_pd(r[k].as_mut_ptr(), separation[k]);
+                    _mm256_storeu_pd(v[k].as_mut_ptr(), velocity[k]);
+                }
+                _mm256_storeu_pd(sigma2_lanes.as_mut_ptr(), sigma2);
+                while lanes != 0 {
+                    let l = lanes.trailing_zeros() as usize;
+                    lanes &= lanes - 1;
+                    let (r, v) = (std::array::from_fn(|k| r[k][l]), std::array::from_fn(|k| v[k][l]));
+                    Self::pair_test::<{ PairTest::BOUND_FIRST }>(&r, &v, sigma2_lanes[l], group[l], &mut best, &mut partner);
+                }
+            }
+        }
+        for &q in groups.remainder() {
+            let (r, v, sigma2) = self.list_candidate::<IMAGES>(&me, q, sigma2_row);
             Self::pair_test::<{ PairTest::BOUND_FIRST }>(&r, &v, sigma2, q, &mut best, &mut partner);
         }
         (best, partner)
@@ -1041,6 +1217,22 @@ impl<const D: usize> MdEngine<D> {
     /// closer than `σ_pq + shell`), from the cells around `p`'s centre; one-sided (the caller
     /// keeps the lists symmetric).
     fn collect_list(&mut self, p: usize) {
+        #[cfg(target_arch = "x86_64")]
+        if self.codegen.wide {
+            // SAFETY: `wide` only where the processor has the features (`Codegen::detect`).
+            return unsafe { self.collect_list_wide(p) };
+        }
+        self.collect_list_portable(p)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx,avx2,bmi1,bmi2,lzcnt,popcnt")]
+    unsafe fn collect_list_wide(&mut self, p: usize) {
+        self.collect_list_portable(p)
+    }
+
+    #[inline(always)]
+    fn collect_list_portable(&mut self, p: usize) {
         // Every candidate is written and the count advanced only for a listed one: no branch on
         // the distance (about one candidate in six is listed, a branch mispredicted often).
         let mut found = std::mem::take(&mut self.scratch.0);
@@ -1884,6 +2076,55 @@ mod tests {
                         assert!(walked.lists.enabled() || walked == interleaved);
                     }
                     assert_eq!(walked.collisions(), 10_000);
+                }};
+            }
+            if dim == 2 {
+                compare!(2)
+            } else {
+                compare!(3)
+            }
+        }
+    }
+
+    /// The wide and the portable compilations of the searches ([`Codegen`]) run the same
+    /// arithmetic: the same trajectory to the last bit, on cells (every pair test coding), with
+    /// lists, with and without the interleaved walks, Δ-model and elastic.
+    #[test]
+    fn wide_and_portable_searches_give_the_same_trajectory() {
+        if !Codegen::detect().wide {
+            eprintln!("no AVX2 on this processor: only the portable compilation can run");
+            return;
+        }
+        // Disks dilute (branch-free pair test) and at 0.3 (branching), spheres on cells (branch-free)
+        // and with lists (bound first); a small box, so that many scans take the image path.
+        let cases: [(usize, f64, f64, f64); 5] = [(2, 0.02, 0.0, 0.3), (2, 0.3, 0.0, 0.0), (2, 0.5, 0.0, 0.3), (3, 0.1, 0.0, 0.0), (3, 0.4, -1.0, 0.3)];
+        for (dim, phi, shell, delta) in cases {
+            let alpha = if delta > 0.0 { 0.8 } else { 1.0 };
+            let mixture =
+                Mixture::new(dim, vec![1.0, 2.0], vec![1.0, 0.9], vec![0.5, 0.5], phi, vec![alpha; 4], vec![delta; 4], vec![1.0; 4]).unwrap();
+            let mut config = MdConfig::new(800);
+            config.seed = 5;
+            config.neighbour_shell = shell;
+            config.sample_interval = 1e9;
+            macro_rules! compare {
+                ($D:expr) => {{
+                    let reference = MdEngine::<$D>::new(&mixture, config.clone()).unwrap();
+                    for interleaved in [false, true] {
+                        let mut portable = reference.clone();
+                        portable.codegen.wide = false;
+                        portable.pipeline.enabled = interleaved;
+                        let mut wide = reference.clone();
+                        wide.codegen.wide = true;
+                        wide.pipeline.enabled = interleaved;
+                        for _ in 0..4 {
+                            portable.run(2000, f64::INFINITY, u64::MAX);
+                            wide.run(2000, f64::INFINITY, u64::MAX);
+                            // Equality covers every particle record, list and calendar entry
+                            // bit for bit (floats by value: no NaN in an engine's state).
+                            assert!(portable == wide, "d = {dim}, phi = {phi}: trajectories differ after {} collisions", wide.collisions());
+                        }
+                        assert_eq!(wide.collisions(), 8000);
+                    }
                 }};
             }
             if dim == 2 {

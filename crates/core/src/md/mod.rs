@@ -76,6 +76,17 @@ impl Md {
         dispatch!(self, e => e.run(max_collisions, until, max_events))
     }
 
+    /// Selects the compilation of the collision searches (wide: AVX2 encodings; see the
+    /// engine's `Codegen`): trajectories are identical either way, only the speed differs.
+    /// Returns whether the wide one now runs (false where the processor lacks the features).
+    /// For side-by-side benchmarks (`examples/codegen_ab.rs`).
+    #[doc(hidden)]
+    pub fn use_wide_codegen(&mut self, wide: bool) -> bool {
+        let supported = engine::Codegen::detect().wide;
+        dispatch!(self, e => e.codegen.wide = wide && supported);
+        wide && supported
+    }
+
     pub fn time(&self) -> f64 {
         dispatch!(self, e => e.time())
     }
