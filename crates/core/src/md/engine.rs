@@ -2095,9 +2095,11 @@ mod tests {
             eprintln!("no AVX2 on this processor: only the portable compilation can run");
             return;
         }
-        // Disks dilute (branch-free pair test) and at 0.3 (branching), spheres on cells (branch-free)
-        // and with lists (bound first); a small box, so that many scans take the image path.
-        let cases: [(usize, f64, f64, f64); 5] = [(2, 0.02, 0.0, 0.3), (2, 0.3, 0.0, 0.0), (2, 0.5, 0.0, 0.3), (3, 0.1, 0.0, 0.0), (3, 0.4, -1.0, 0.3)];
+        // Disks dilute (branch-free pair test) and from 0.15 (branching), spheres on cells below
+        // 0.22 (branch-free) and above (bound first), spheres on lists (bound first, four
+        // lanes); small boxes, so that many scans take the image path.
+        let cases: [(usize, f64, f64, f64); 6] =
+            [(2, 0.02, 0.0, 0.3), (2, 0.3, 0.0, 0.0), (2, 0.5, 0.0, 0.3), (3, 0.1, 0.0, 0.0), (3, 0.3, 0.0, 0.3), (3, 0.4, -1.0, 0.3)];
         for (dim, phi, shell, delta) in cases {
             let alpha = if delta > 0.0 { 0.8 } else { 1.0 };
             let mixture =
