@@ -1,14 +1,25 @@
 # The two commands of a fresh machine (see README):
 #   make reproduce   install deltamix and regenerate the paper's figures into results/
 #   make test        install deltamix with its test extras and run every test (Rust and Python)
-PYTHON ?= python3
+# Both install into the active virtual environment, or into a project one (.venv) made on
+# first use, so that they work where the system Python refuses `pip install` (PEP 668).
+VENV ?= .venv
+ifdef VIRTUAL_ENV
+PYTHON ?= python
+else
+PYTHON ?= $(VENV)/bin/python
+endif
 
-.PHONY: install install-test reproduce test validation bench
+.PHONY: install install-test install-docs reproduce test validation bench docs
 
-install:
+$(VENV)/bin/python:
+	python3 -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --quiet --upgrade pip
+
+install: $(if $(VIRTUAL_ENV),,$(VENV)/bin/python)
 	$(PYTHON) -m pip install .
 
-install-test:
+install-test: $(if $(VIRTUAL_ENV),,$(VENV)/bin/python)
 	$(PYTHON) -m pip install ".[test]"
 
 reproduce: install

@@ -101,7 +101,7 @@ use crate::observables::SpeciesMoments;
 use crate::memory::{advise_huge_pages, prefetch};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use std::fmt;
+use crate::error::Error;
 
 pub mod random;
 
@@ -109,18 +109,6 @@ use random::{
     collision_normal, index_and_fraction, normal_about, standard_normal_pair, uniform_index_32, unit_fraction,
     HemispherePoints,
 };
-
-/// Error for a DSMC set-up that cannot run, naming the field and the allowed range.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DsmcError(pub String);
-
-impl fmt::Display for DsmcError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for DsmcError {}
 
 /// `B_1 = ∫dŝ (ŝ·ĝ)Θ(ŝ·ĝ) = π^{(d−1)/2}/Γ((d+1)/2)`: 2 for d = 2, π for d = 3.
 pub fn b1(dim: usize) -> f64 {
@@ -797,9 +785,9 @@ fn draw_index(rng: &mut Xoshiro256PlusPlus, first: u32, n: u32) -> usize {
 
 impl<const D: usize> DsmcEngine<D> {
     /// Validates the set-up and draws the initial state.
-    fn new(mixture: &Mixture, config: &DsmcConfig) -> Result<Self, DsmcError> {
+    fn new(mixture: &Mixture, config: &DsmcConfig) -> Result<Self, Error> {
         let s = mixture.species();
-        let err = |m: String| Err(DsmcError(m));
+        let err = |m: String| Err(Error::Invalid(m));
         if mixture.dim != D {
             return err(format!("dim: the engine is {D}-dimensional but the mixture has dim = {}", mixture.dim));
         }
@@ -1344,11 +1332,11 @@ macro_rules! both {
 
 impl Dsmc {
     /// Builds the initial state: Maxwellians at `config.initial_temperatures`, total momentum zero.
-    pub fn new(mixture: &Mixture, config: &DsmcConfig) -> Result<Self, DsmcError> {
+    pub fn new(mixture: &Mixture, config: &DsmcConfig) -> Result<Self, Error> {
         match mixture.dim {
             2 => Ok(Dsmc::Two(DsmcEngine::new(mixture, config)?)),
             3 => Ok(Dsmc::Three(DsmcEngine::new(mixture, config)?)),
-            d => Err(DsmcError(format!("dim: must be 2 or 3, got {d}"))),
+            d => Err(Error::Invalid(format!("dim: must be 2 or 3, got {d}"))),
         }
     }
 

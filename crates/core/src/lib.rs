@@ -11,7 +11,10 @@
 
 pub mod collision;
 pub mod dsmc;
+pub mod error;
 pub mod md;
 pub mod memory;
 pub mod mixture;
 pub mod observables;
+
+pub use error::{Error, Result};

@@ -4,19 +4,7 @@
 //! in which an engine could not run, with a message naming what is wrong.
 
 use crate::collision::PairRule;
-use std::fmt;
-
-/// Error for a mixture an engine cannot use.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MixtureError(pub String);
-
-impl fmt::Display for MixtureError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for MixtureError {}
+use crate::error::Error;
 
 /// An `s`-component Δ-model mixture in `dim` dimensions.
 ///
@@ -45,9 +33,9 @@ impl Mixture {
         alpha: Vec<f64>,
         delta: Vec<f64>,
         chi: Vec<f64>,
-    ) -> Result<Self, MixtureError> {
+    ) -> Result<Self, Error> {
         let s = masses.len();
-        let err = |m: String| Err(MixtureError(m));
+        let err = |m: String| Err(Error::Invalid(m));
         if dim != 2 && dim != 3 {
             return err(format!("dim: must be 2 or 3, got {dim}"));
         }

@@ -203,10 +203,10 @@ fn refuses_set_ups_it_cannot_run() {
     ];
     for (bad, field) in cases {
         let error = Dsmc::new(&mixture, &bad).unwrap_err();
-        assert!(error.0.starts_with(field), "{error}");
+        assert!(error.to_string().starts_with(field), "{error}");
     }
     let lopsided = Mixture::new(2, vec![1.0, 1.0], vec![1.0, 1.0], vec![0.999, 0.001], 0.0, vec![1.0; 4], vec![0.0; 4], vec![1.0; 4]).unwrap();
-    assert!(Dsmc::new(&lopsided, &good).unwrap_err().0.starts_with("particles"));
+    assert!(Dsmc::new(&lopsided, &good).unwrap_err().to_string().starts_with("particles"));
 }
 
 #[test]

@@ -383,7 +383,7 @@ fn initial_state_is_maxwellian_at_the_requested_temperature_with_zero_momentum()
 fn boxes_too_small_for_three_cells_are_refused() {
     let m = mixture(3, 0.4, &[1.0], &[1.0], 1.0, 0.0);
     let error = Md::new(&m, config(10, 0)).unwrap_err();
-    assert!(error.0.starts_with("particles:"), "{}", error.0);
+    assert!(error.to_string().starts_with("particles:"), "{}", error.to_string());
 }
 
 /// The long robustness check: 10^8 collisions of Δ-model disks at φ = 0.5 and no pair

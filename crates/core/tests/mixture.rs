@@ -1,7 +1,7 @@
 use deltamix_core::mixture::Mixture;
 use deltamix_core::observables::SpeciesMoments;
 
-fn binary(phi: f64) -> Result<Mixture, deltamix_core::mixture::MixtureError> {
+fn binary(phi: f64) -> Result<Mixture, deltamix_core::Error> {
     Mixture::new(2, vec![1.0, 2.0], vec![2.0, 1.0], vec![0.5, 0.5], phi, vec![0.9; 4], vec![1.0; 4], vec![1.0; 4])
 }
 
@@ -17,11 +17,11 @@ fn number_density_reproduces_the_solid_fraction() {
 fn refuses_what_no_engine_can_run() {
     assert!(binary(-0.1).is_err());
     let bad_alpha = Mixture::new(2, vec![1.0], vec![1.0], vec![1.0], 0.0, vec![1.2], vec![0.0], vec![1.0]);
-    assert!(bad_alpha.unwrap_err().0.starts_with("alpha"));
+    assert!(bad_alpha.unwrap_err().to_string().starts_with("alpha"));
     let asymmetric = Mixture::new(2, vec![1.0, 1.0], vec![1.0; 2], vec![0.5; 2], 0.0, vec![0.9; 4], vec![0.0, 1.0, 2.0, 0.0], vec![1.0; 4]);
-    assert!(asymmetric.unwrap_err().0.starts_with("delta"));
+    assert!(asymmetric.unwrap_err().to_string().starts_with("delta"));
     let bad_dim = Mixture::new(4, vec![1.0], vec![1.0], vec![1.0], 0.0, vec![1.0], vec![0.0], vec![1.0]);
-    assert!(bad_dim.unwrap_err().0.starts_with("dim"));
+    assert!(bad_dim.unwrap_err().to_string().starts_with("dim"));
 }
 
 #[test]

@@ -47,7 +47,7 @@ impl PyDsmc {
         histogram_from_collisions: u64,
     ) -> PyResult<Self> {
         let mixture = Mixture::new(dim, masses, diameters, fractions, phi, alpha, delta, chi)
-            .map_err(|e| PyValueError::new_err(e.0))?;
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
         let config = DsmcConfig {
             particles,
             seed,
@@ -57,7 +57,7 @@ impl PyDsmc {
             histogram_max_speed,
             histogram_from_collisions,
         };
-        let inner = Dsmc::new(&mixture, &config).map_err(|e| PyValueError::new_err(e.0))?;
+        let inner = Dsmc::new(&mixture, &config).map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(PyDsmc { inner })
     }
 

@@ -7,9 +7,10 @@
 //! one, so that continuing it is bit-identical to never having stopped.
 
 use super::calendar::Calendar;
-use super::engine::{huge_page_copy, Grid, MdConfig, MdEngine, MdError, Particle, Placement, Prediction};
+use super::engine::{huge_page_copy, Grid, MdConfig, MdEngine, Particle, Placement, Prediction};
 use super::measure::{HistogramSnapshot, Measurements, PairHistograms, Series};
 use super::neighbours::NeighbourLists;
+use crate::error::Error;
 use crate::mixture::Mixture;
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -57,12 +58,12 @@ pub(crate) struct Reader<'a> {
     at: usize,
 }
 
-type Read<T> = Result<T, MdError>;
+type Read<T> = Result<T, Error>;
 
 impl<'a> Reader<'a> {
     fn take(&mut self, n: usize) -> Read<&'a [u8]> {
         if self.at + n > self.bytes.len() {
-            return Err(MdError("checkpoint: truncated or corrupt (unexpected end of data)".into()));
+            return Err(Error::Checkpoint("checkpoint: truncated or corrupt (unexpected end of data)".into()));
         }
         let slice = &self.bytes[self.at..self.at + n];
         self.at += n;
@@ -80,7 +81,7 @@ impl<'a> Reader<'a> {
     fn len(&mut self, item: usize) -> Read<usize> {
         let n = self.u64()? as usize;
         if n.saturating_mul(item) > self.bytes.len() - self.at {
-            return Err(MdError("checkpoint: truncated or corrupt (length out of range)".into()));
+            return Err(Error::Checkpoint("checkpoint: truncated or corrupt (length out of range)".into()));
         }
         Ok(n)
     }
@@ -99,9 +100,9 @@ impl<'a> Reader<'a> {
 }
 
 /// Dimension stored in a checkpoint (to choose the engine type before decoding).
-pub fn checkpoint_dimension(bytes: &[u8]) -> Result<usize, MdError> {
+pub fn checkpoint_dimension(bytes: &[u8]) -> Result<usize, Error> {
     if bytes.len() < 16 || &bytes[..8] != MAGIC {
-        return Err(MdError("checkpoint: not a deltamix MD checkpoint (bad magic or version)".into()));
+        return Err(Error::Checkpoint("checkpoint: not a deltamix MD checkpoint (bad magic or version)".into()));
     }
     Ok(u64::from_le_bytes(bytes[8..16].try_into().unwrap()) as usize)
 }
@@ -233,10 +234,10 @@ impl<const D: usize> MdEngine<D> {
     }
 
     /// Restores an engine from [`MdEngine::to_bytes`]; refuses truncated or foreign data.
-    pub fn from_bytes(bytes: &[u8]) -> Result<Self, MdError> {
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, Error> {
         let dim = checkpoint_dimension(bytes)?;
         if dim != D {
-            return Err(MdError(format!("checkpoint: holds a {dim}-dimensional state, expected {D}")));
+            return Err(Error::Checkpoint(format!("checkpoint: holds a {dim}-dimensional state, expected {D}")));
         }
         let mut r = Reader { bytes, at: 16 };
         let masses = r.f64s()?;
@@ -247,14 +248,14 @@ impl<const D: usize> MdEngine<D> {
         let delta = r.f64s()?;
         let chi = r.f64s()?;
         let mixture = Mixture::new(D, masses, diameters, fractions, phi, alpha, delta, chi)
-            .map_err(|e| MdError(format!("checkpoint: invalid mixture: {e}")))?;
+            .map_err(|e| Error::Checkpoint(format!("checkpoint: invalid mixture: {e}")))?;
         let s = mixture.species();
         let config = MdConfig {
             particles: r.u64()? as usize,
             seed: r.u64()?,
             temperature: r.f64()?,
             sample_interval: r.f64()?,
-            placement: Placement::from_code(r.u64()? as u8).ok_or_else(|| MdError("checkpoint: bad placement code".into()))?,
+            placement: Placement::from_code(r.u64()? as u8).ok_or_else(|| Error::Checkpoint("checkpoint: bad placement code".into()))?,
             melt_collisions_per_particle: r.f64()?,
             gr_every: r.u64()?,
             gr_range: r.f64()?,
@@ -264,7 +265,7 @@ impl<const D: usize> MdEngine<D> {
         };
         let n_rules = r.u64()? as usize;
         if n_rules != s * s {
-            return Err(MdError("checkpoint: rule table of the wrong size".into()));
+            return Err(Error::Checkpoint("checkpoint: rule table of the wrong size".into()));
         }
         let mut rules = Vec::with_capacity(n_rules);
         for k in 0..n_rules {
@@ -274,7 +275,7 @@ impl<const D: usize> MdEngine<D> {
         let box_len = r.f64()?;
         let n = r.len(8 * (2 * D + 2))?;
         if n != config.particles {
-            return Err(MdError("checkpoint: particle count disagrees with the configuration".into()));
+            return Err(Error::Checkpoint("checkpoint: particle count disagrees with the configuration".into()));
         }
         let mut particles = Vec::with_capacity(n);
         for _ in 0..n {
@@ -290,7 +291,7 @@ impl<const D: usize> MdEngine<D> {
             let next = r.u32()?;
             let species = r.u32()?;
             if species as usize >= s {
-                return Err(MdError("checkpoint: particle of an unknown species".into()));
+                return Err(Error::Checkpoint("checkpoint: particle of an unknown species".into()));
             }
             let mut particle = Particle::new(pos, vel, species);
             particle.time = time;
@@ -328,7 +329,7 @@ impl<const D: usize> MdEngine<D> {
             lists.capacity = r.u64()? as usize;
             let count = r.len(8 * D)?;
             if count != n {
-                return Err(MdError("checkpoint: inconsistent sizes (corrupt data)".into()));
+                return Err(Error::Checkpoint("checkpoint: inconsistent sizes (corrupt data)".into()));
             }
             for _ in 0..n {
                 let mut c = [0.0; D];
@@ -345,7 +346,7 @@ impl<const D: usize> MdEngine<D> {
                 && lists.len.iter().all(|&l| l as usize <= lists.capacity)
                 && (0..n).all(|p| lists.of(p).iter().all(|&q| (q as usize) < n));
             if !consistent {
-                return Err(MdError("checkpoint: inconsistent neighbour lists (corrupt data)".into()));
+                return Err(Error::Checkpoint("checkpoint: inconsistent neighbour lists (corrupt data)".into()));
             }
             lists
         } else {
@@ -386,7 +387,7 @@ impl<const D: usize> MdEngine<D> {
             snapshots.push(HistogramSnapshot { series_len: r.u64()?, samples: r.u64()?, all: r.u64s()?, approaching: r.u64s()? });
         }
         if r.at != bytes.len() {
-            return Err(MdError("checkpoint: trailing data after the state".into()));
+            return Err(Error::Checkpoint("checkpoint: trailing data after the state".into()));
         }
         let cells = grid_n.checked_pow(D as u32).unwrap_or(usize::MAX);
         let consistent = counters.len() == n
@@ -400,7 +401,7 @@ impl<const D: usize> MdEngine<D> {
             && types == s * (s + 1) / 2
             && coord.iter().all(|c| c.iter().all(|&x| (x as usize) < grid_n));
         if !consistent {
-            return Err(MdError("checkpoint: inconsistent sizes (corrupt data)".into()));
+            return Err(Error::Checkpoint("checkpoint: inconsistent sizes (corrupt data)".into()));
         }
         let sigma2 = (0..s * s)
             .map(|k| {

@@ -33,22 +33,10 @@ use crate::memory::prefetch;
 use std::mem::MaybeUninit;
 use crate::mixture::Mixture;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use std::fmt;
+use crate::error::Error;
 
 /// No particle.
 pub(crate) const NONE: u32 = u32::MAX;
-
-/// Error for a configuration the engine cannot run, with a message naming the parameter.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MdError(pub String);
-
-impl fmt::Display for MdError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-
-impl std::error::Error for MdError {}
 
 /// How the initial configuration is made.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -197,8 +185,8 @@ impl MdConfig {
         }
     }
 
-    fn validate(&self) -> Result<(), MdError> {
-        let err = |m: String| Err(MdError(m));
+    fn validate(&self) -> Result<(), Error> {
+        let err = |m: String| Err(Error::Invalid(m));
         if self.particles < 2 || self.particles >= NONE as usize {
             return err(format!("particles: must be in [2, {}), got {}", NONE, self.particles));
         }
@@ -687,13 +675,13 @@ const REBASE_EVERY_N: u64 = 8;
 impl<const D: usize> MdEngine<D> {
     /// Builds the initial state (placement, Maxwellian velocities with zero total momentum,
     /// melting after a lattice start) and predicts every particle's first event.
-    pub fn new(mixture: &Mixture, config: MdConfig) -> Result<Self, MdError> {
+    pub fn new(mixture: &Mixture, config: MdConfig) -> Result<Self, Error> {
         if mixture.dim != D {
-            return Err(MdError(format!("dim: the mixture has dim = {}, the engine {}", mixture.dim, D)));
+            return Err(Error::Invalid(format!("dim: the mixture has dim = {}, the engine {}", mixture.dim, D)));
         }
         config.validate()?;
         if !(mixture.phi > 0.0) {
-            return Err(MdError(format!("phi: MD needs a solid fraction > 0, got {}", mixture.phi)));
+            return Err(Error::Invalid(format!("phi: MD needs a solid fraction > 0, got {}", mixture.phi)));
         }
         super::init::build(mixture, config)
     }
@@ -772,13 +760,13 @@ impl<const D: usize> MdEngine<D> {
 
     /// Number of cells per side for a box of side `box_len`: cells at least `σ_max` wide, at
     /// least 3 per side, at most `cells_per_particle · N` in all.
-    pub(crate) fn grid_size(box_len: f64, sigma_max: f64, particles: usize, cells_per_particle: f64, phi: f64) -> Result<usize, MdError> {
+    pub(crate) fn grid_size(box_len: f64, sigma_max: f64, particles: usize, cells_per_particle: f64, phi: f64) -> Result<usize, Error> {
         let by_size = (box_len / (sigma_max * (1.0 + 1e-9))).floor() as usize;
         let cells_per_particle = if cells_per_particle == 0.0 { auto_cells_per_particle(D, phi) } else { cells_per_particle };
         let by_count = ((cells_per_particle * particles as f64).powf(1.0 / D as f64)).floor() as usize;
         let n = by_size.min(by_count.max(3));
         if n < 3 {
-            return Err(MdError(format!(
+            return Err(Error::Invalid(format!(
                 "particles: the box (side {box_len:.4} = {:.3} largest diameters) must hold at least 3 cells per side; use more particles",
                 box_len / sigma_max
             )));

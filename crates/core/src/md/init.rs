@@ -2,7 +2,8 @@
 //! momentum at the requested temperature, melting after a lattice start. Reproducible from the
 //! seed.
 
-use super::engine::{MdConfig, MdEngine, MdError, Particle, Placement, NONE, RANDOM_PLACEMENT_LIMIT};
+use super::engine::{MdConfig, MdEngine, Particle, Placement, NONE, RANDOM_PLACEMENT_LIMIT};
+use crate::error::Error;
 use crate::mixture::Mixture;
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -10,7 +11,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 /// Attempts allowed per particle in random sequential addition before giving up.
 const ATTEMPTS_PER_PARTICLE: u64 = 200_000;
 
-pub(crate) fn build<const D: usize>(mixture: &Mixture, config: MdConfig) -> Result<MdEngine<D>, MdError> {
+pub(crate) fn build<const D: usize>(mixture: &Mixture, config: MdConfig) -> Result<MdEngine<D>, Error> {
     let n = config.particles;
     let counts = mixture.species_counts(n);
     let density = mixture.number_density();
@@ -132,7 +133,7 @@ fn random_positions<const D: usize>(
     box_len: f64,
     grid_n: usize,
     rng: &mut Xoshiro256PlusPlus,
-) -> Result<Vec<[f64; D]>, MdError> {
+) -> Result<Vec<[f64; D]>, Error> {
     let n = species.len();
     let cell_len = box_len / grid_n as f64;
     let cells = grid_n.pow(D as u32);
@@ -145,7 +146,7 @@ fn random_positions<const D: usize>(
         loop {
             attempts += 1;
             if attempts > ATTEMPTS_PER_PARTICLE {
-                return Err(MdError(format!(
+                return Err(Error::Invalid(format!(
                     "phi: random placement failed after {ATTEMPTS_PER_PARTICLE} attempts for particle {p} of {n} at phi = {}; use placement = \"lattice\"",
                     mixture.phi
                 )));
@@ -207,7 +208,7 @@ fn lattice_positions<const D: usize>(
     species: &mut [u32],
     box_len: f64,
     rng: &mut Xoshiro256PlusPlus,
-) -> Result<Vec<[f64; D]>, MdError> {
+) -> Result<Vec<[f64; D]>, Error> {
     let n = species.len();
     let candidates: Vec<(f64, Vec<[f64; D]>)> = if D == 2 {
         // Hexagonal: rows of `cols` sites, `rows` even, odd rows shifted by half a spacing.
@@ -260,7 +261,7 @@ fn lattice_positions<const D: usize>(
     let (distance, mut sites) = candidates.into_iter().fold((0.0, Vec::new()), |best, c| if c.0 > best.0 { c } else { best });
     let sigma_max = mixture.diameters.iter().cloned().fold(0.0, f64::max);
     if distance < sigma_max {
-        return Err(MdError(format!(
+        return Err(Error::Invalid(format!(
             "phi: {} is too dense for a lattice start of {n} particles with largest diameter {sigma_max} (nearest sites {distance:.6} apart)",
             mixture.phi
         )));

@@ -20,9 +20,10 @@ mod init;
 mod neighbours;
 pub mod measure;
 
-pub use engine::{auto_cells_per_particle, auto_neighbour_shell, MdConfig, MdEngine, MdError, Placement, RunOutcome, RANDOM_PLACEMENT_LIMIT};
+pub use engine::{auto_cells_per_particle, auto_neighbour_shell, MdConfig, MdEngine, Placement, RunOutcome, RANDOM_PLACEMENT_LIMIT};
 pub use measure::{pair_type, HistogramSnapshot, Measurements, PairHistograms, Series};
 
+use crate::error::Error;
 use crate::mixture::Mixture;
 
 /// An MD simulation of either dimension.
@@ -43,20 +44,20 @@ macro_rules! dispatch {
 
 impl Md {
     /// A new simulation of `mixture` (its `dim` chooses disks or spheres).
-    pub fn new(mixture: &Mixture, config: MdConfig) -> Result<Md, MdError> {
+    pub fn new(mixture: &Mixture, config: MdConfig) -> Result<Md, Error> {
         match mixture.dim {
             2 => Ok(Md::Disks(Box::new(MdEngine::<2>::new(mixture, config)?))),
             3 => Ok(Md::Spheres(Box::new(MdEngine::<3>::new(mixture, config)?))),
-            d => Err(MdError(format!("dim: must be 2 or 3, got {d}"))),
+            d => Err(Error::Invalid(format!("dim: must be 2 or 3, got {d}"))),
         }
     }
 
     /// Restores a simulation saved with [`Md::to_bytes`].
-    pub fn from_bytes(bytes: &[u8]) -> Result<Md, MdError> {
+    pub fn from_bytes(bytes: &[u8]) -> Result<Md, Error> {
         match checkpoint::checkpoint_dimension(bytes)? {
             2 => Ok(Md::Disks(Box::new(MdEngine::<2>::from_bytes(bytes)?))),
             3 => Ok(Md::Spheres(Box::new(MdEngine::<3>::from_bytes(bytes)?))),
-            d => Err(MdError(format!("checkpoint: unsupported dimension {d}"))),
+            d => Err(Error::Invalid(format!("checkpoint: unsupported dimension {d}"))),
         }
     }
 
