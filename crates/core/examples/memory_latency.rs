@@ -29,7 +29,7 @@ fn main() {
         }
         let mut chain = Vec::with_capacity(lines);
         // Huge pages, as the engines ask for (fewer TLB misses: the latency is the caches').
-        deltamix_core::memory::advise_huge_pages(chain.spare_capacity_mut());
+        deltamix_core::util::advise_huge_pages(chain.spare_capacity_mut());
         chain.resize(lines, Line { next: 0, _pad: [0; 7] });
         for k in 0..lines {
             chain[order[k]].next = order[(k + 1) % lines];

@@ -98,7 +98,7 @@
 use crate::collision::PairRule;
 use crate::mixture::Mixture;
 use crate::observables::SpeciesMoments;
-use crate::memory::{advise_huge_pages, prefetch};
+use crate::util::{advise_huge_pages, prefetch};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use crate::error::Error;

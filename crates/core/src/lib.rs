@@ -9,11 +9,12 @@
 //! of a reference diameter, velocities in units of the Δ scale chosen by the caller.
 //! The engines never rescale what they are given.
 
+pub mod checkpoint;
 pub mod collision;
 pub mod dsmc;
 pub mod error;
 pub mod md;
-pub mod memory;
+pub mod util;
 pub mod mixture;
 pub mod observables;
 

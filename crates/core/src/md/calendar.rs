@@ -252,7 +252,7 @@ impl Calendar {
     /// Asks for the line an update of `p`'s key reads first.
     #[inline(always)]
     pub fn prefetch_record(&self, p: usize) {
-        crate::memory::prefetch(&self.records[p]);
+        crate::util::prefetch(&self.records[p]);
     }
 
     /// The key of particle `p`.
@@ -279,7 +279,7 @@ impl Calendar {
         if bucket != u64::MAX {
             // (No event: not filed anywhere until the next update.)
             let index = (bucket as usize) & (self.buckets() - 1);
-            crate::memory::prefetch(&self.filed[index]);
+            crate::util::prefetch(&self.filed[index]);
             self.staged.push((bucket, Pending { owner: p as u32, stamp }));
         }
     }
@@ -298,7 +298,7 @@ impl Calendar {
             if bucket < horizon {
                 let index = (bucket as usize) & mask;
                 let count = (self.filed[index] as usize).min(SLOTS_PER_BUCKET - 1);
-                crate::memory::prefetch(&self.slots[index * SLOTS_PER_BUCKET + count]);
+                crate::util::prefetch(&self.slots[index * SLOTS_PER_BUCKET + count]);
             }
         }
         let mut staged = std::mem::take(&mut self.staged);

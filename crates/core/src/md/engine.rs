@@ -29,7 +29,7 @@ use super::calendar::Calendar;
 use super::measure::{Measurements, SampleInput};
 use super::neighbours::NeighbourLists;
 use crate::collision::PairRule;
-use crate::memory::prefetch;
+use crate::util::prefetch;
 use std::mem::MaybeUninit;
 use crate::mixture::Mixture;
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -645,7 +645,7 @@ fn minimum_image(x: f64, box_len: f64) -> f64 {
 /// random accesses then miss the TLB far less once the state outgrows the caches).
 pub(crate) fn huge_page_vec<T>(n: usize) -> Vec<T> {
     let mut vec = Vec::with_capacity(n);
-    crate::memory::advise_huge_pages(vec.spare_capacity_mut());
+    crate::util::advise_huge_pages(vec.spare_capacity_mut());
     vec
 }
 

@@ -1,5 +1,5 @@
-//! Hints to the memory system shared by the engines: huge pages for large state arrays and
-//! cache-line prefetches. Hints only — they never change a result.
+//! Helpers shared by the engines, using none of them: hints to the memory system (huge pages
+//! for large state arrays, cache-line prefetches; hints only, they never change a result).
 
 /// Asks the kernel to back a large, not yet touched buffer with huge pages (Linux transparent
 /// huge pages in `madvise` mode): the random accesses of the event loop then miss the TLB far
