@@ -32,7 +32,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import struct
 import sys
 import tempfile
 import time as _time
@@ -62,8 +61,6 @@ __all__ = [
 #: species) exceeds this. An ideal gas has S = 1 and a homogeneous hard-core fluid S(k→0) < 1;
 #: clusters or demixing at the box scale make it grow with the system size.
 HOMOGENEITY_THRESHOLD = 3.0
-
-_MAGIC = b"DELTAMIX-MD-CHECKPOINT-1\n"
 
 
 class CheckpointError(ValueError):
@@ -226,16 +223,18 @@ class Simulation:
         the Enskog frequency at the initial temperature); ignored if ``sample_interval`` is given.
     sample_interval : float, optional
         Sampling interval in time units.
-    gr_every : int
+    gr_every : int, optional
         ``g_ij(r)`` is accumulated every ``gr_every`` samples (0: never).
-    gr_range, gr_bins : float, int
+    gr_range, gr_bins : float, int, optional
         Histogram range in units of the largest diameter, and number of bins.
-    placement : {"auto", "random", "lattice"}
+    placement : {"auto", "random", "lattice"}, optional
         Random sequential addition (auto: up to φ = 0.45 in 2D, 0.30 in 3D) or a lattice start
         melted with ``melt_collisions_per_particle`` elastic collisions per particle.
-    cells_per_particle : float
+    cells_per_particle : float, optional
         Upper bound on cells per particle of the cell grid (cells are at least σ_max wide);
-        0 chooses max(0.5, 20φ) in 2D and clamp(100φ, 1, 8) in 3D (the fastest measured).
+        None chooses max(0.5, 20φ) in 2D and clamp(4 + 200φ, 1, 8) in 3D (the fastest measured).
+
+    Parameters left at None take the engine's defaults, ``deltamix._core.md_defaults()``.
     neighbour_shell : float, optional
         Collisions predicted from neighbour lists with this shell (units of σ_max; > 0), or
         from the cells with cell-crossing events (0). None chooses: lists with shell 0.5 for
@@ -251,12 +250,12 @@ class Simulation:
         temperature: Optional[float] = None,
         sample_every: float = 0.5,
         sample_interval: Optional[float] = None,
-        gr_every: int = 10,
-        gr_range: float = 3.0,
-        gr_bins: int = 300,
-        placement: str = "auto",
-        melt_collisions_per_particle: float = 50.0,
-        cells_per_particle: float = 0.0,
+        gr_every: Optional[int] = None,
+        gr_range: Optional[float] = None,
+        gr_bins: Optional[int] = None,
+        placement: Optional[str] = None,
+        melt_collisions_per_particle: Optional[float] = None,
+        cells_per_particle: Optional[float] = None,
         neighbour_shell: Optional[float] = None,
     ):
         if not isinstance(system, System):
@@ -277,20 +276,22 @@ class Simulation:
             rates = enskog_collision_rates(system, np.full(system.species, temperature))
             per_particle = 2.0 * rates.sum() / system.number_density
             sample_interval = sample_every / per_particle
-        if neighbour_shell is None:
-            neighbour_shell = -1.0
-        elif not (math.isfinite(neighbour_shell) and neighbour_shell >= 0):
+        if neighbour_shell is not None and not (math.isfinite(neighbour_shell) and neighbour_shell >= 0):
             raise ValueError(f"neighbour_shell: must be finite and >= 0 (None: automatic), got {neighbour_shell!r}")
-        if isinstance(gr_every, bool) or not isinstance(gr_every, (int, np.integer)) or gr_every < 0:
+        if gr_every is not None and (isinstance(gr_every, bool) or not isinstance(gr_every, (int, np.integer)) or gr_every < 0):
             raise ValueError(f"gr_every: must be an integer >= 0, got {gr_every!r}")
+
+        def given(value, kind):  # None stays None: the engine's default (deltamix._core.md_defaults())
+            return None if value is None else kind(value)
+
         arguments = system.core_arguments()
         engine = MdSimulation(
             arguments["dim"], arguments["masses"], arguments["diameters"], arguments["fractions"], arguments["phi"],
             arguments["alpha"], arguments["delta"], arguments["chi"], int(particles), seed=int(seed),
             temperature=float(temperature), sample_interval=float(sample_interval), placement=placement,
-            melt_collisions_per_particle=float(melt_collisions_per_particle), gr_every=int(gr_every),
-            gr_range=float(gr_range), gr_bins=int(gr_bins), cells_per_particle=float(cells_per_particle),
-            neighbour_shell=float(neighbour_shell),
+            melt_collisions_per_particle=given(melt_collisions_per_particle, float), gr_every=given(gr_every, int),
+            gr_range=given(gr_range, float), gr_bins=given(gr_bins, int), cells_per_particle=given(cells_per_particle, float),
+            neighbour_shell=given(neighbour_shell, float),
         )
         self._setup(engine, system, wall_seconds=0.0, interrupted=False)
 
@@ -436,12 +437,13 @@ class Simulation:
             trajectory.append(frame)
 
     def checkpoint_bytes(self) -> bytes:
-        """The complete state (engine, system, bookkeeping) as bytes."""
+        """The complete state (engine, system, bookkeeping) as bytes: the engine's checkpoint
+        container, with this JSON header as its metadata."""
         meta = json.dumps({
             "version": __version__, "system": self.system.to_dict(), "wall_seconds": self.wall_seconds,
             "interrupted": self.interrupted,
-        }).encode()
-        return _MAGIC + struct.pack("<Q", len(meta)) + meta + self._engine.to_bytes()
+        })
+        return self._engine.checkpoint(meta)
 
     def save_checkpoint(self, path: Union[str, Path]) -> None:
         """Writes the checkpoint atomically (temporary file, fsync, rename)."""
@@ -449,14 +451,13 @@ class Simulation:
 
     @classmethod
     def from_checkpoint_bytes(cls, data: bytes) -> "Simulation":
-        if not data.startswith(_MAGIC) or len(data) < len(_MAGIC) + 8:
-            raise CheckpointError("checkpoint: not a deltamix MD checkpoint")
-        (length,) = struct.unpack("<Q", data[len(_MAGIC): len(_MAGIC) + 8])
-        start = len(_MAGIC) + 8
         try:
-            meta = json.loads(data[start: start + length])
+            engine, header = MdSimulation.restore(data)
+        except ValueError as error:
+            raise CheckpointError(str(error)) from None
+        try:
+            meta = json.loads(header)
             system = System.from_dict(meta["system"])
-            engine = MdSimulation.from_bytes(data[start + length:])
         except (ValueError, KeyError) as error:
             raise CheckpointError(f"checkpoint: unreadable ({error})") from None
         simulation = cls.__new__(cls)

@@ -5,8 +5,8 @@
 //! particle, and clones it: one copy runs the wide compilation (AVX2 encodings), the other the
 //! portable one. Both follow the same trajectory bit for bit (checked at the end), so every
 //! round times exactly the same events on each, back to back (order alternating between rounds)
-//! within a fraction of a second: the host's slow and fast phases, which last seconds here and
-//! move a single run's rate by up to ×2, fall on both alike. Prints collisions per CPU-second
+//! within a fraction of a second: slow and fast phases of a shared host, which last seconds,
+//! fall on both alike. Prints collisions per CPU-second
 //! of each and the median of the per-round ratios wide / portable.
 
 use deltamix_core::md::{Md, MdConfig};

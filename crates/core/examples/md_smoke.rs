@@ -2,8 +2,10 @@
 //! runs WARMUP·N collisions of warm-up (default 1; dense starts are lattices, which take some 20
 //! collisions per particle to melt), then C·N collisions, and prints collisions per CPU-second,
 //! events per collision, the energy drift (elastic), the closest pair and the invariants.
+//! CELLS_PER_PARTICLE and NEIGHBOUR_SHELL are `auto` (the default) or a number; a shell of 0
+//! means cell crossings.
 
-use deltamix_core::md::{Md, MdConfig};
+use deltamix_core::md::{CellRule, Md, MdConfig, Neighbours};
 use deltamix_core::mixture::Mixture;
 use std::time::Instant;
 
@@ -24,14 +26,19 @@ fn main() {
     let cpp: f64 = args.get(4).map(|a| a.parse().unwrap()).unwrap_or(10.0);
     let delta: f64 = args.get(5).map(|a| a.parse().unwrap()).unwrap_or(0.0);
     let alpha = if delta > 0.0 { 0.9 } else { 1.0 };
-    let cells: f64 = args.get(6).map(|a| a.parse().unwrap()).unwrap_or(0.0);
-    let shell: f64 = args.get(7).map(|a| a.parse().unwrap()).unwrap_or(-1.0);
+    let number = |i: usize| args.get(i).filter(|a| a.as_str() != "auto").map(|a| a.parse::<f64>().unwrap());
+    let cells = number(6).map_or(CellRule::Auto, CellRule::PerParticle);
+    let neighbours = match number(7) {
+        None => Neighbours::Auto,
+        Some(shell) if shell == 0.0 => Neighbours::Cells,
+        Some(shell) => Neighbours::Lists { shell },
+    };
     let warmup: f64 = args.get(8).map(|a| a.parse().unwrap()).unwrap_or(1.0);
     let mixture = Mixture::new(dim, vec![1.0], vec![1.0], vec![1.0], phi, vec![alpha], vec![delta], vec![1.0]).unwrap();
     let mut config = MdConfig::new(n);
     config.sample_interval = 1e9;
-    config.cells_per_particle = cells;
-    config.neighbour_shell = shell;
+    config.cells = cells;
+    config.neighbours = neighbours;
     let start = Instant::now();
     let mut md = Md::new(&mixture, config).unwrap();
     let init = start.elapsed().as_secs_f64();

@@ -1,5 +1,6 @@
-//! Helpers shared by the engines, using none of them: hints to the memory system (huge pages
-//! for large state arrays, cache-line prefetches; hints only, they never change a result).
+//! Helpers shared by the engines, using none of them: the index sentinel, hints to the memory
+//! system (huge pages for large state arrays, cache-line prefetches; hints only, they never
+//! change a result) and reusable buffers.
 
 /// Asks the kernel to back a large, not yet touched buffer with huge pages (Linux transparent
 /// huge pages in `madvise` mode): the random accesses of the event loop then miss the TLB far
@@ -34,4 +35,50 @@ pub fn prefetch<T>(item: *const T) {
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = item;
+}
+
+/// No index (an empty cell, the end of a cell's list, no partner).
+pub(crate) const NONE: u32 = u32::MAX;
+
+/// An empty vector with room for `n` items, backed by huge pages when large (the event loop's
+/// random accesses then miss the TLB far less once the state outgrows the caches).
+pub(crate) fn huge_page_vec<T>(n: usize) -> Vec<T> {
+    let mut vec = Vec::with_capacity(n);
+    advise_huge_pages(vec.spare_capacity_mut());
+    vec
+}
+
+/// A copy of `items` backed by huge pages when large (see [`huge_page_vec`]): arrays built
+/// elsewhere (the initial placement, a checkpoint) would otherwise run the event loop on small
+/// pages until, and every second renumbering after, they are swapped with a spare.
+pub(crate) fn huge_page_copy<T: Copy>(items: &[T]) -> Vec<T> {
+    let mut vec = huge_page_vec(items.len());
+    vec.extend_from_slice(items);
+    vec
+}
+
+/// `n` copies of `value`, backed by huge pages when large (see [`huge_page_vec`]).
+pub(crate) fn huge_page_filled<T: Clone>(n: usize, value: T) -> Vec<T> {
+    let mut vec = huge_page_vec(n);
+    vec.resize(n, value);
+    vec
+}
+
+/// A buffer kept only to be reused (its contents mean nothing): a renumbering permutes an
+/// array into it and swaps, instead of allocating (and the kernel zeroing, and backing with
+/// huge pages) a fresh array every time, which at N = 10⁶ cost as much system time as the
+/// renumbering itself. Not part of any state: not compared, not saved.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Spare<T>(pub Vec<T>);
+
+impl<T> Spare<T> {
+    /// The kept buffer emptied, or a fresh one (huge pages) if it cannot hold `n` items.
+    pub fn take(&mut self, n: usize) -> Vec<T> {
+        let mut buffer = std::mem::take(&mut self.0);
+        if buffer.capacity() < n {
+            buffer = huge_page_vec(n);
+        }
+        buffer.clear();
+        buffer
+    }
 }

@@ -2,7 +2,7 @@
 //! conservation laws, no overlaps, determinism, checkpoints.
 
 use deltamix_core::collision::PairRule;
-use deltamix_core::md::{Md, MdConfig, Placement};
+use deltamix_core::md::{Md, MdConfig, Neighbours, Placement};
 use deltamix_core::mixture::Mixture;
 
 fn mixture(dim: usize, phi: f64, masses: &[f64], diameters: &[f64], alpha: f64, delta: f64) -> Mixture {
@@ -121,14 +121,14 @@ impl Reference {
 }
 
 fn compare_with_reference(m: &Mixture, n: usize, collisions: u64, seed: u64) {
-    compare_with_reference_shell(m, n, collisions, seed, -1.0)
+    compare_with_reference_shell(m, n, collisions, seed, Neighbours::Auto)
 }
 
-/// As [`compare_with_reference`] with the engine's `neighbour_shell` (0: cell crossings, > 0:
-/// neighbour lists of that shell).
-fn compare_with_reference_shell(m: &Mixture, n: usize, collisions: u64, seed: u64, shell: f64) {
+/// As [`compare_with_reference`] with the given neighbour structure (cell crossings or
+/// neighbour lists).
+fn compare_with_reference_shell(m: &Mixture, n: usize, collisions: u64, seed: u64, neighbours: Neighbours) {
     let mut c = config(n, seed);
-    c.neighbour_shell = shell;
+    c.neighbours = neighbours;
     c.placement = Placement::Random;
     c.sample_interval = 1e9;
     let mut md = Md::new(m, c).unwrap();
@@ -176,14 +176,14 @@ fn matches_brute_force_reference_delta_model_binary_spheres() {
 fn matches_brute_force_reference_with_neighbour_lists_and_with_cell_crossings() {
     // Both prediction schemes, whatever the automatic choice, on dense and dilute systems;
     // long free paths (dilute) cross many shells.
-    compare_with_reference_shell(&mixture(2, 0.3, &[1.0], &[1.0], 1.0, 0.0), 40, 150, 31, 0.4);
-    compare_with_reference_shell(&mixture(2, 0.3, &[1.0], &[1.0], 1.0, 0.0), 40, 150, 31, 0.0);
-    compare_with_reference_shell(&mixture(2, 0.03, &[1.0], &[1.0], 1.0, 0.0), 40, 35, 32, 1.5);
-    compare_with_reference_shell(&mixture(3, 0.2, &[2.0, 1.0], &[0.8, 1.0], 0.8, 0.3), 60, 150, 33, 0.3);
-    compare_with_reference_shell(&mixture(3, 0.2, &[2.0, 1.0], &[0.8, 1.0], 0.8, 0.3), 60, 150, 33, 0.0);
-    compare_with_reference_shell(&mixture(3, 0.4, &[1.0], &[1.0], 1.0, 0.0), 60, 150, 34, 0.5);
+    compare_with_reference_shell(&mixture(2, 0.3, &[1.0], &[1.0], 1.0, 0.0), 40, 150, 31, Neighbours::Lists { shell: 0.4 });
+    compare_with_reference_shell(&mixture(2, 0.3, &[1.0], &[1.0], 1.0, 0.0), 40, 150, 31, Neighbours::Cells);
+    compare_with_reference_shell(&mixture(2, 0.03, &[1.0], &[1.0], 1.0, 0.0), 40, 35, 32, Neighbours::Lists { shell: 1.5 });
+    compare_with_reference_shell(&mixture(3, 0.2, &[2.0, 1.0], &[0.8, 1.0], 0.8, 0.3), 60, 150, 33, Neighbours::Lists { shell: 0.3 });
+    compare_with_reference_shell(&mixture(3, 0.2, &[2.0, 1.0], &[0.8, 1.0], 0.8, 0.3), 60, 150, 33, Neighbours::Cells);
+    compare_with_reference_shell(&mixture(3, 0.4, &[1.0], &[1.0], 1.0, 0.0), 60, 150, 34, Neighbours::Lists { shell: 0.5 });
     // 5 cells per side: most list scans are away from the box's faces (no image shifts).
-    compare_with_reference_shell(&mixture(3, 0.3, &[1.0], &[1.0], 1.0, 0.0), 300, 300, 35, 0.5);
+    compare_with_reference_shell(&mixture(3, 0.3, &[1.0], &[1.0], 1.0, 0.0), 300, 300, 35, Neighbours::Lists { shell: 0.5 });
 }
 
 fn run_and_check_conservation(m: &Mixture, n: usize, collisions_per_particle: f64, seed: u64) -> Md {
@@ -191,15 +191,15 @@ fn run_and_check_conservation(m: &Mixture, n: usize, collisions_per_particle: f6
 }
 
 fn run_and_check_conservation_with(m: &Mixture, n: usize, collisions_per_particle: f64, seed: u64, sample_interval: f64) -> Md {
-    run_and_check_conservation_shell(m, n, collisions_per_particle, seed, sample_interval, -1.0)
+    run_and_check_conservation_shell(m, n, collisions_per_particle, seed, sample_interval, Neighbours::Auto)
 }
 
 /// Runs, then checks momentum (and elastic energy) conservation, no overlap and the engine's
 /// invariants (with neighbour lists: every overlapping-shell pair listed, symmetrically).
-fn run_and_check_conservation_shell(m: &Mixture, n: usize, collisions_per_particle: f64, seed: u64, sample_interval: f64, shell: f64) -> Md {
+fn run_and_check_conservation_shell(m: &Mixture, n: usize, collisions_per_particle: f64, seed: u64, sample_interval: f64, neighbours: Neighbours) -> Md {
     let mut c = config(n, seed);
     c.sample_interval = sample_interval;
-    c.neighbour_shell = shell;
+    c.neighbours = neighbours;
     let mut md = Md::new(m, c).unwrap();
     let energy = md.kinetic_energy();
     let momentum_scale: f64 = {
@@ -251,10 +251,10 @@ fn dense_delta_model_disks_never_overlap() {
 
 #[test]
 fn neighbour_lists_conserve_and_never_overlap_in_both_dimensions() {
-    run_and_check_conservation_shell(&mixture(2, 0.5, &[1.0, 1.0], &[1.0, 1.0], 0.7, 0.5), 1000, 1000.0, 41, 0.05, 0.5);
-    run_and_check_conservation_shell(&mixture(2, 0.3, &[1.0], &[1.0], 1.0, 0.0), 1000, 200.0, 42, 0.05, 0.3);
-    run_and_check_conservation_shell(&mixture(3, 0.3, &[1.0, 2.0], &[1.0, 1.3], 1.0, 0.0), 800, 200.0, 43, 0.05, 0.6);
-    run_and_check_conservation_shell(&mixture(3, 0.05, &[1.0], &[1.0], 0.8, 0.4), 500, 50.0, 44, 0.5, 2.0);
+    run_and_check_conservation_shell(&mixture(2, 0.5, &[1.0, 1.0], &[1.0, 1.0], 0.7, 0.5), 1000, 1000.0, 41, 0.05, Neighbours::Lists { shell: 0.5 });
+    run_and_check_conservation_shell(&mixture(2, 0.3, &[1.0], &[1.0], 1.0, 0.0), 1000, 200.0, 42, 0.05, Neighbours::Lists { shell: 0.3 });
+    run_and_check_conservation_shell(&mixture(3, 0.3, &[1.0, 2.0], &[1.0, 1.3], 1.0, 0.0), 800, 200.0, 43, 0.05, Neighbours::Lists { shell: 0.6 });
+    run_and_check_conservation_shell(&mixture(3, 0.05, &[1.0], &[1.0], 0.8, 0.4), 500, 50.0, 44, 0.5, Neighbours::Lists { shell: 2.0 });
 }
 
 #[test]
@@ -287,12 +287,12 @@ fn identical_seeds_give_identical_runs_and_chunking_changes_nothing() {
     let m = mixture(2, 0.25, &[1.0, 2.0], &[1.0, 1.4], 0.8, 0.5);
     let mut one = Md::new(&m, config(600, 5)).unwrap();
     let mut chunked = Md::new(&m, config(600, 5)).unwrap();
-    assert_eq!(one, chunked);
+    assert!(one.same_state(&chunked));
     one.run(60_000, f64::INFINITY, u64::MAX);
     while chunked.collisions() < 60_000 {
         chunked.run(60_000 - chunked.collisions(), f64::INFINITY, 777);
     }
-    assert_eq!(one, chunked);
+    assert!(one.same_state(&chunked));
     let other = Md::new(&m, config(600, 6)).unwrap();
     assert_ne!(other.positions(), Md::new(&m, config(600, 5)).unwrap().positions());
 }
@@ -313,35 +313,41 @@ fn checkpoint_round_trip_is_exact_and_resumes_bit_identically() {
     let m = mixture(2, 0.3, &[1.0, 2.0], &[1.0, 0.8], 0.7, 1.0);
     let mut md = Md::new(&m, config(500, 21)).unwrap();
     md.run(30_000, f64::INFINITY, u64::MAX);
-    let bytes = md.to_bytes();
-    let mut restored = Md::from_bytes(&bytes).unwrap();
-    assert_eq!(restored, md);
-    assert_eq!(restored.to_bytes(), bytes);
+    let bytes = md.checkpoint("{\"seed\": 21}");
+    let (mut restored, metadata) = Md::restore(&bytes).unwrap();
+    assert_eq!(metadata, "{\"seed\": 21}");
+    assert!(restored.same_state(&md));
+    assert_eq!(restored.checkpoint("{\"seed\": 21}"), bytes);
     md.run(30_000, f64::INFINITY, u64::MAX);
     restored.run(30_000, f64::INFINITY, u64::MAX);
-    assert_eq!(restored, md);
+    assert!(restored.same_state(&md));
     // 3D as well.
     let m3 = mixture(3, 0.3, &[1.0], &[1.0], 0.9, 0.5);
     let mut md3 = Md::new(&m3, config(400, 22)).unwrap();
     md3.run(10_000, f64::INFINITY, u64::MAX);
-    let mut restored3 = Md::from_bytes(&md3.to_bytes()).unwrap();
+    let (mut restored3, _) = Md::restore(&md3.checkpoint("")).unwrap();
     md3.run(10_000, f64::INFINITY, u64::MAX);
     restored3.run(10_000, f64::INFINITY, u64::MAX);
-    assert_eq!(restored3, md3);
+    assert!(restored3.same_state(&md3));
     // Both prediction schemes, in both dimensions.
-    for (dim, phi, shell) in [(2, 0.4, 0.5), (2, 0.4, 0.0), (3, 0.45, 0.5), (3, 0.45, 0.0)] {
+    for (dim, phi, neighbours) in [
+        (2, 0.4, Neighbours::Lists { shell: 0.5 }),
+        (2, 0.4, Neighbours::Cells),
+        (3, 0.45, Neighbours::Lists { shell: 0.5 }),
+        (3, 0.45, Neighbours::Cells),
+    ] {
         let m = mixture(dim, phi, &[1.0, 3.0], &[1.0, 1.2], 0.8, 0.3);
         let mut c = config(500, 23);
-        c.neighbour_shell = shell;
+        c.neighbours = neighbours;
         let mut md = Md::new(&m, c).unwrap();
         md.run(20_000, f64::INFINITY, u64::MAX);
-        let bytes = md.to_bytes();
-        let mut restored = Md::from_bytes(&bytes).unwrap();
-        assert_eq!(restored, md);
-        assert_eq!(restored.to_bytes(), bytes);
+        let bytes = md.checkpoint("");
+        let (mut restored, _) = Md::restore(&bytes).unwrap();
+        assert!(restored.same_state(&md));
+        assert_eq!(restored.checkpoint(""), bytes);
         md.run(20_000, f64::INFINITY, u64::MAX);
         restored.run(20_000, f64::INFINITY, u64::MAX);
-        assert_eq!(restored, md, "d = {dim}, shell {shell}");
+        assert!(restored.same_state(&md), "d = {dim}, {neighbours:?}");
     }
 }
 
@@ -349,12 +355,12 @@ fn checkpoint_round_trip_is_exact_and_resumes_bit_identically() {
 fn corrupt_checkpoints_are_refused() {
     let m = mixture(2, 0.3, &[1.0], &[1.0], 1.0, 0.0);
     let md = Md::new(&m, config(200, 1)).unwrap();
-    let bytes = md.to_bytes();
-    assert!(Md::from_bytes(&bytes[..bytes.len() - 3]).is_err());
-    assert!(Md::from_bytes(b"not a checkpoint").is_err());
+    let bytes = md.checkpoint("");
+    assert!(Md::restore(&bytes[..bytes.len() - 3]).is_err());
+    assert!(Md::restore(b"not a checkpoint").is_err());
     let mut extended = bytes.clone();
     extended.push(0);
-    assert!(Md::from_bytes(&extended).is_err());
+    assert!(Md::restore(&extended).is_err());
 }
 
 #[test]
@@ -412,7 +418,7 @@ fn validation_hundred_million_collisions_of_dense_spheres_on_neighbour_lists_nev
     let mut c = config(10_000, 98);
     c.sample_interval = 1.0;
     c.gr_every = 0;
-    c.neighbour_shell = 0.5;
+    c.neighbours = Neighbours::Lists { shell: 0.5 };
     let mut md = Md::new(&m, c).unwrap();
     md.run(100_000_000, f64::INFINITY, u64::MAX);
     let (ratio, i, j) = md.min_distance_ratio();

@@ -1,8 +1,10 @@
 //! The MD engine as a Python object: construction from the flat system arguments, running in
 //! chunks with the GIL released (Ctrl-C is noticed between chunks and leaves the state
-//! consistent), numpy views of the state and the measurements, and checkpoints as bytes.
+//! consistent), numpy views of the state and the measurements, checkpoints as bytes, and the
+//! engine's defaults and automatic choices as dicts (read from Rust: no default is written
+//! here; `None` stands for the engine's default).
 
-use deltamix_core::md::{Md, MdConfig, Placement};
+use deltamix_core::md::{auto_choices, CellRule, Md, MdConfig, Neighbours, Placement};
 use deltamix_core::mixture::Mixture;
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
@@ -23,20 +25,56 @@ pub struct MdSimulation {
 }
 
 fn placement_from(name: &str) -> PyResult<Placement> {
-    match name {
-        "auto" => Ok(Placement::Auto),
-        "random" => Ok(Placement::Random),
-        "lattice" => Ok(Placement::Lattice),
-        other => Err(PyValueError::new_err(format!("placement: must be 'auto', 'random' or 'lattice', got {other:?}"))),
+    Placement::from_name(name)
+        .ok_or_else(|| PyValueError::new_err(format!("placement: must be 'auto', 'random' or 'lattice', got {name:?}")))
+}
+
+/// `cells_per_particle`: `None` (automatic) or a bound > 0.
+fn cells_from(value: Option<f64>) -> PyResult<CellRule> {
+    match value {
+        None => Ok(CellRule::Auto),
+        Some(x) if x.is_finite() && x > 0.0 => Ok(CellRule::PerParticle(x)),
+        Some(x) => Err(PyValueError::new_err(format!("cells_per_particle: must be finite and > 0 (None: automatic), got {x}"))),
     }
 }
 
-fn placement_name(placement: Placement) -> &'static str {
-    match placement {
-        Placement::Auto => "auto",
-        Placement::Random => "random",
-        Placement::Lattice => "lattice",
+/// `neighbour_shell`: `None` (automatic), 0 (cell crossings) or a shell > 0 (lists).
+fn neighbours_from(value: Option<f64>) -> PyResult<Neighbours> {
+    match value {
+        None => Ok(Neighbours::Auto),
+        Some(x) if x == 0.0 => Ok(Neighbours::Cells),
+        Some(x) if x.is_finite() && x > 0.0 => Ok(Neighbours::Lists { shell: x }),
+        Some(x) => Err(PyValueError::new_err(format!("neighbour_shell: must be finite and >= 0 (None: automatic), got {x}"))),
     }
+}
+
+/// The run parameters as a dict, `None` where the engine chooses (the inverse of `new`'s
+/// arguments).
+fn config_dict<'py>(py: Python<'py>, c: &MdConfig, with_particles: bool) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    if with_particles {
+        d.set_item("particles", c.particles)?;
+    }
+    d.set_item("seed", c.seed)?;
+    d.set_item("temperature", c.temperature)?;
+    d.set_item("sample_interval", c.sample_interval)?;
+    d.set_item("placement", c.placement.name())?;
+    d.set_item("melt_collisions_per_particle", c.melt_collisions_per_particle)?;
+    d.set_item("gr_every", c.gr_every)?;
+    d.set_item("gr_range", c.gr_range)?;
+    d.set_item("gr_bins", c.gr_bins)?;
+    let cells = match c.cells {
+        CellRule::Auto => None,
+        CellRule::PerParticle(x) => Some(x),
+    };
+    d.set_item("cells_per_particle", cells)?;
+    let shell = match c.neighbours {
+        Neighbours::Auto => None,
+        Neighbours::Cells => Some(0.0),
+        Neighbours::Lists { shell } => Some(shell),
+    };
+    d.set_item("neighbour_shell", shell)?;
+    Ok(d)
 }
 
 fn flat2<'py>(py: Python<'py>, data: Vec<f64>, columns: usize) -> Bound<'py, PyArray2<f64>> {
@@ -47,9 +85,9 @@ fn flat2<'py>(py: Python<'py>, data: Vec<f64>, columns: usize) -> Bound<'py, PyA
 #[pymethods]
 impl MdSimulation {
     #[new]
-    #[pyo3(signature = (dim, masses, diameters, fractions, phi, alpha, delta, chi, particles, seed=0, temperature=1.0,
-                        sample_interval=1.0, placement="auto", melt_collisions_per_particle=50.0, gr_every=10,
-                        gr_range=3.0, gr_bins=300, cells_per_particle=0.0, neighbour_shell=-1.0))]
+    #[pyo3(signature = (dim, masses, diameters, fractions, phi, alpha, delta, chi, particles, seed=None, temperature=None,
+                        sample_interval=None, placement=None, melt_collisions_per_particle=None, gr_every=None,
+                        gr_range=None, gr_bins=None, cells_per_particle=None, neighbour_shell=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -62,46 +100,50 @@ impl MdSimulation {
         delta: Vec<f64>,
         chi: Vec<f64>,
         particles: usize,
-        seed: u64,
-        temperature: f64,
-        sample_interval: f64,
-        placement: &str,
-        melt_collisions_per_particle: f64,
-        gr_every: u64,
-        gr_range: f64,
-        gr_bins: usize,
-        cells_per_particle: f64,
-        neighbour_shell: f64,
+        seed: Option<u64>,
+        temperature: Option<f64>,
+        sample_interval: Option<f64>,
+        placement: Option<&str>,
+        melt_collisions_per_particle: Option<f64>,
+        gr_every: Option<u64>,
+        gr_range: Option<f64>,
+        gr_bins: Option<usize>,
+        cells_per_particle: Option<f64>,
+        neighbour_shell: Option<f64>,
     ) -> PyResult<Self> {
         let mixture = Mixture::new(dim, masses, diameters, fractions, phi, alpha, delta, chi)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        let defaults = MdConfig::new(particles);
         let config = MdConfig {
             particles,
-            seed,
-            temperature,
-            sample_interval,
-            placement: placement_from(placement)?,
-            melt_collisions_per_particle,
-            gr_every,
-            gr_range,
-            gr_bins,
-            cells_per_particle,
-            neighbour_shell,
+            seed: seed.unwrap_or(defaults.seed),
+            temperature: temperature.unwrap_or(defaults.temperature),
+            sample_interval: sample_interval.unwrap_or(defaults.sample_interval),
+            placement: placement.map(placement_from).transpose()?.unwrap_or(defaults.placement),
+            melt_collisions_per_particle: melt_collisions_per_particle.unwrap_or(defaults.melt_collisions_per_particle),
+            gr_every: gr_every.unwrap_or(defaults.gr_every),
+            gr_range: gr_range.unwrap_or(defaults.gr_range),
+            gr_bins: gr_bins.unwrap_or(defaults.gr_bins),
+            cells: cells_from(cells_per_particle)?,
+            neighbours: neighbours_from(neighbour_shell)?,
         };
         let engine = py.detach(|| Md::new(&mixture, config)).map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(MdSimulation { engine })
     }
 
-    /// Restores a simulation from `to_bytes()`.
-    #[staticmethod]
-    fn from_bytes(data: &[u8]) -> PyResult<Self> {
-        let engine = Md::from_bytes(data).map_err(|e| PyValueError::new_err(e.to_string()))?;
-        Ok(MdSimulation { engine })
+    /// The complete state (particles, clocks, predictions, lists, RNG, accumulators, series)
+    /// in deltamix's checkpoint container, with `metadata` (any text; the Python layer stores
+    /// its JSON header there).
+    fn checkpoint<'py>(&self, py: Python<'py>, metadata: &str) -> Bound<'py, PyBytes> {
+        PyBytes::new(py, &self.engine.checkpoint(metadata))
     }
 
-    /// The complete state (particles, clocks, calendar, RNG, accumulators, series).
-    fn to_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
-        PyBytes::new(py, &self.engine.to_bytes())
+    /// Restores a simulation from `checkpoint()`: `(simulation, metadata)`. Raises ValueError
+    /// (one line) for a file that is not a deltamix MD checkpoint, truncated or corrupt.
+    #[staticmethod]
+    fn restore(py: Python<'_>, data: &[u8]) -> PyResult<(Self, String)> {
+        let (engine, metadata) = py.detach(|| Md::restore(data)).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok((MdSimulation { engine }, metadata))
     }
 
     /// Runs `collisions` more collisions and/or for `time` more time units (whichever ends
@@ -178,29 +220,17 @@ impl MdSimulation {
     }
     #[getter]
     fn placement(&self) -> &'static str {
-        placement_name(self.engine.config().placement)
+        self.engine.config().placement.name()
     }
     #[getter]
     fn kinetic_energy(&self) -> f64 {
         self.engine.kinetic_energy()
     }
 
-    /// Run parameters as a dict (what `new` was given besides the system).
+    /// Run parameters as a dict (what `new` was given besides the system; `None` where the
+    /// engine chooses).
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let c = self.engine.config();
-        let d = PyDict::new(py);
-        d.set_item("particles", c.particles)?;
-        d.set_item("seed", c.seed)?;
-        d.set_item("temperature", c.temperature)?;
-        d.set_item("sample_interval", c.sample_interval)?;
-        d.set_item("placement", placement_name(c.placement))?;
-        d.set_item("melt_collisions_per_particle", c.melt_collisions_per_particle)?;
-        d.set_item("gr_every", c.gr_every)?;
-        d.set_item("gr_range", c.gr_range)?;
-        d.set_item("gr_bins", c.gr_bins)?;
-        d.set_item("cells_per_particle", c.cells_per_particle)?;
-        d.set_item("neighbour_shell", c.neighbour_shell)?;
-        Ok(d)
+        config_dict(py, self.engine.config(), true)
     }
 
     /// Positions at the current time, shape (N, d), in [0, L).
@@ -286,11 +316,39 @@ impl MdSimulation {
 
     /// True if the two simulations are in exactly the same state.
     fn same_state(&self, other: &MdSimulation) -> bool {
-        self.engine == other.engine
+        self.engine.same_state(&other.engine)
     }
+}
+
+/// Every default of the MD engine's run parameters (`MdConfig`), `None` where the engine
+/// chooses by itself (see `md_auto_choices`).
+#[pyfunction]
+fn md_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    config_dict(py, &MdConfig::new(2), false)
+}
+
+/// The engine's automatic choices at dimension `dim` and solid fraction `phi`:
+/// `cells_per_particle` (the bound on cells per particle), `neighbour_shell` (units of the
+/// largest diameter; 0: cell crossings, before a shell is narrowed to fit a small box),
+/// `neighbours` ("cells" or "lists"), `cell_pair_test` and `list_pair_test` (the coding of the
+/// pair test), `placement` ("random" or "lattice") and `random_placement_limit`.
+#[pyfunction]
+fn md_auto_choices(py: Python<'_>, dim: usize, phi: f64) -> PyResult<Bound<'_, PyDict>> {
+    let choices = auto_choices(dim, phi).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let d = PyDict::new(py);
+    d.set_item("cells_per_particle", choices.cells_per_particle)?;
+    d.set_item("neighbour_shell", choices.neighbour_shell)?;
+    d.set_item("neighbours", if choices.neighbour_shell > 0.0 { "lists" } else { "cells" })?;
+    d.set_item("cell_pair_test", choices.cell_pair_test.name())?;
+    d.set_item("list_pair_test", choices.list_pair_test.name())?;
+    d.set_item("placement", choices.placement.name())?;
+    d.set_item("random_placement_limit", choices.random_placement_limit)?;
+    Ok(d)
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<MdSimulation>()?;
+    m.add_function(wrap_pyfunction!(md_defaults, m)?)?;
+    m.add_function(wrap_pyfunction!(md_auto_choices, m)?)?;
     Ok(())
 }

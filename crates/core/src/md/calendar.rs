@@ -12,9 +12,9 @@
 //!
 //! Keys are ordered by `(time, particle)`, a total order, so the sequence of events popped is a
 //! function of the keys alone (not of the bucket width or of the order of insertions): a
-//! calendar rebuilt from the same keys pops in the same order. Equality compares the keys.
+//! calendar rebuilt from the same keys pops in the same order ([`Calendar::same_keys`]).
 
-use super::engine::{huge_page_filled, huge_page_vec, NONE};
+use crate::util::{huge_page_filled, huge_page_vec, NONE};
 
 /// An entry of the current bucket: event time, the particle that owns it and its stamp when
 /// the entry was made.
@@ -53,16 +53,14 @@ struct Pending {
 }
 
 /// Mean keys per bucket width: the width is `WIDTH_EVENTS · (mean key ahead)/N`, and the ring
-/// has `2^⌈log₂ N⌉/8` buckets, so it spans about twice the mean key ahead. Measured (2D φ = 0.3
-/// and 3D φ = 0.45, N = 10⁴ … 10⁶) against one bucket per particle and 2 keys per width: fewer,
-/// fuller buckets keep the ring in cache at N = 10⁵ (+30% there, equal elsewhere).
+/// has `2^⌈log₂ N⌉/8` buckets, so it spans about twice the mean key ahead. Fewer, fuller
+/// buckets keep the ring in cache (+30% at N = 10⁵ against one bucket per particle).
 const WIDTH_EVENTS: f64 = 16.0;
 const PARTICLES_PER_BUCKET: usize = 8;
 
 /// Entries a bucket holds in its slot of the flat ring (four cache lines); more go to its
-/// spill list. Measured at N = 10⁵ … 10⁶, a bucket holds 16–32 entries (live and superseded)
-/// when it comes up: more than 32 in 0.2% of the buckets (spheres φ = 0.1, dilute disks), 2.5%
-/// (disks φ = 0.3), 15% (spheres φ = 0.45, where the rest rarely exceeds 48).
+/// spill list. A bucket holds 16–32 entries (live and superseded) when it comes up; more
+/// than 32 in at most 15% of the buckets (dense spheres).
 const SLOTS_PER_BUCKET: usize = 32;
 
 #[derive(Clone, Debug)]
@@ -72,8 +70,7 @@ pub(crate) struct Calendar {
     /// earliest live one is the earliest event. A sorted run instead of the indexed 4-ary heap
     /// it replaces: a bucket's ~16 entries are sorted once, popping is a step of the cursor,
     /// and superseding an entry costs nothing here (the heap sifted on every removal and kept
-    /// every particle's index in it up to date): −7% to −13% of all the instructions per
-    /// collision at N = 10⁴.
+    /// every particle's index in it up to date).
     current_entries: Vec<Entry>,
     cursor: usize,
     /// The ring: bucket `b`'s first entries in `slots[b·SLOTS_PER_BUCKET..]`, its count in
@@ -100,11 +97,6 @@ pub(crate) struct Calendar {
     pub(crate) loads: u64,
 }
 
-impl PartialEq for Calendar {
-    fn eq(&self, other: &Self) -> bool {
-        self.records.len() == other.records.len() && self.records.iter().zip(&other.records).all(|(a, b)| a.time == b.time)
-    }
-}
 
 /// The key order `(time, owner)`, without short-circuit branches.
 #[inline(always)]
@@ -113,6 +105,11 @@ fn earlier(a: &Entry, b: &Entry) -> bool {
 }
 
 impl Calendar {
+    /// Whether both calendars hold the same keys (so pop in the same order).
+    pub fn same_keys(&self, other: &Self) -> bool {
+        self.records.len() == other.records.len() && self.records.iter().zip(&other.records).all(|(a, b)| a.time == b.time)
+    }
+
     /// A calendar with particle `p`'s event at `times[p]` (times ≥ 0; infinite: no event).
     pub fn new(times: &[f64]) -> Self {
         let n = times.len();
@@ -286,8 +283,7 @@ impl Calendar {
 
     /// Files the staged entries into the ring (or the overflow). A key's bucket is random
     /// among ~N/8, so filing it at once costs two dependent misses once the ring outgrows the
-    /// caches (the bucket's count, then its end): measured 17% of the run time at N = 10⁶
-    /// (with a vector per bucket). Staged, the count was asked for when the key was made, and
+    /// caches (the bucket's count, then its end). Staged, the count was asked for when the key was made, and
     /// the ends of all the buckets filed together are asked for at once, so their misses
     /// overlap. Only the current bucket's order matters for the pop sequence and it never
     /// holds staged keys, so the events popped do not change.

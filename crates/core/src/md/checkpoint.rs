@@ -1,456 +1,490 @@
-//! Checkpoints: the complete engine state as bytes (little-endian, versioned), and back.
+//! What of the engine's state a checkpoint saves, in the crate's one container
+//! ([`crate::checkpoint`]: serde state, CRC-32), and its validation on the way back.
 //!
-//! Everything that influences the future or what is reported is written: the mixture and
-//! configuration, particles with their clocks and cell links, neighbour lists, predictions,
-//! counters (the calendar is rebuilt from the predictions' keys), time origin, event/collision counters, the random generator, the
-//! accumulators and the whole time series. Restoring gives an engine equal (`==`) to the saved
-//! one, so that continuing it is bit-identical to never having stopped.
+//! Everything that influences the future or what is reported is saved: the mixture and
+//! configuration, the collision rules in force, particles with their clocks, cell links,
+//! predictions and counters, the cells' heads, neighbour lists (their order decides ties),
+//! time origin, event/collision counters, the random generator, the accumulators and the
+//! whole time series. Derived values (`σ_ij²`, cell side, list cutoffs) are recomputed as a
+//! fresh engine computes them, and the calendar is rebuilt from the predictions' keys (its
+//! pop order is a function of the keys alone). Restoring gives an engine in the same state
+//! ([`MdEngine::same_state`]), so that continuing it is bit-identical to never having
+//! stopped. A restored state is checked before use (sizes, indices, links, lists), so that a
+//! damaged state that passes the checksum is refused with one line and never panics.
 
 use super::calendar::Calendar;
-use super::engine::{huge_page_copy, Grid, MdConfig, MdEngine, Particle, Placement, Prediction};
-use super::measure::{HistogramSnapshot, Measurements, PairHistograms, Series};
+use super::config::MdConfig;
+use super::engine::MdEngine;
+use super::grid::Grid;
+use super::measure::Measurements;
 use super::neighbours::NeighbourLists;
-use crate::error::Error;
+use super::particle::{Particle, Prediction};
+use super::predict::Codegen;
+use super::prefetch::Pipeline;
+use crate::collision::PairRule;
+use crate::error::{Error, Result};
 use crate::mixture::Mixture;
-use rand::SeedableRng;
+use crate::util::{huge_page_copy, Spare, NONE};
 use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
 
-/// Format version 2: neighbour lists (shell, centres, lists) after the particle ids.
-const MAGIC: &[u8; 8] = b"DMXMD\x00\x00\x02";
+/// The engine kind written in the container.
+pub const KIND: &str = "md";
 
-#[derive(Default)]
-pub(crate) struct Writer {
-    pub bytes: Vec<u8>,
+/// The saved state of an engine of either dimension (per-particle arrays flat, `N·d` for
+/// vectors).
+#[derive(Serialize, Deserialize)]
+pub(crate) struct SavedState {
+    dim: usize,
+    masses: Vec<f64>,
+    diameters: Vec<f64>,
+    fractions: Vec<f64>,
+    phi: f64,
+    alpha: Vec<f64>,
+    delta: Vec<f64>,
+    chi: Vec<f64>,
+    config: MdConfig,
+    /// `(α, Δ)` of the rules in force, `s×s` (elastic while melting, the system's after).
+    rules: Vec<(f64, f64)>,
+    box_len: f64,
+    particles: SavedParticles,
+    grid_n: usize,
+    head: Vec<u32>,
+    ids: Vec<u32>,
+    lists: Option<SavedLists>,
+    now: f64,
+    origin: f64,
+    events: u64,
+    collisions: u64,
+    pair_collisions: Vec<u64>,
+    rng: Xoshiro256PlusPlus,
+    measurements: Measurements,
 }
 
-impl Writer {
-    fn u64(&mut self, v: u64) {
-        self.bytes.extend_from_slice(&v.to_le_bytes());
-    }
-    fn u32(&mut self, v: u32) {
-        self.bytes.extend_from_slice(&v.to_le_bytes());
-    }
-    fn f64(&mut self, v: f64) {
-        self.bytes.extend_from_slice(&v.to_le_bytes());
-    }
-    fn f64s(&mut self, v: &[f64]) {
-        self.u64(v.len() as u64);
-        for &x in v {
-            self.f64(x);
-        }
-    }
-    fn u64s(&mut self, v: &[u64]) {
-        self.u64(v.len() as u64);
-        for &x in v {
-            self.u64(x);
-        }
-    }
-    fn u32s(&mut self, v: &[u32]) {
-        self.u64(v.len() as u64);
-        for &x in v {
-            self.u32(x);
-        }
-    }
+#[derive(Serialize, Deserialize)]
+struct SavedParticles {
+    pos: Vec<f64>,
+    vel: Vec<f64>,
+    time: Vec<f64>,
+    next: Vec<u32>,
+    species: Vec<u32>,
+    collision_time: Vec<f64>,
+    crossing_time: Vec<f64>,
+    partner_counter: Vec<u64>,
+    partner: Vec<u32>,
+    crossing: Vec<u32>,
+    counter: Vec<u64>,
+    coord: Vec<u32>,
+    prev: Vec<u32>,
 }
 
-pub(crate) struct Reader<'a> {
-    bytes: &'a [u8],
-    at: usize,
+#[derive(Serialize, Deserialize)]
+struct SavedLists {
+    /// Absolute shell width.
+    shell: f64,
+    capacity: usize,
+    centre: Vec<f64>,
+    len: Vec<u32>,
+    entries: Vec<u32>,
 }
 
-type Read<T> = Result<T, Error>;
+fn bad(what: &str) -> Error {
+    Error::Checkpoint(format!("checkpoint: inconsistent state ({what})"))
+}
 
-impl<'a> Reader<'a> {
-    fn take(&mut self, n: usize) -> Read<&'a [u8]> {
-        if self.at + n > self.bytes.len() {
-            return Err(Error::Checkpoint("checkpoint: truncated or corrupt (unexpected end of data)".into()));
-        }
-        let slice = &self.bytes[self.at..self.at + n];
-        self.at += n;
-        Ok(slice)
-    }
-    fn u64(&mut self) -> Read<u64> {
-        Ok(u64::from_le_bytes(self.take(8)?.try_into().unwrap()))
-    }
-    fn u32(&mut self) -> Read<u32> {
-        Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
-    }
-    fn f64(&mut self) -> Read<f64> {
-        Ok(f64::from_le_bytes(self.take(8)?.try_into().unwrap()))
-    }
-    fn len(&mut self, item: usize) -> Read<usize> {
-        let n = self.u64()? as usize;
-        if n.saturating_mul(item) > self.bytes.len() - self.at {
-            return Err(Error::Checkpoint("checkpoint: truncated or corrupt (length out of range)".into()));
-        }
-        Ok(n)
-    }
-    fn f64s(&mut self) -> Read<Vec<f64>> {
-        let n = self.len(8)?;
-        (0..n).map(|_| self.f64()).collect()
-    }
-    fn u64s(&mut self) -> Read<Vec<u64>> {
-        let n = self.len(8)?;
-        (0..n).map(|_| self.u64()).collect()
-    }
-    fn u32s(&mut self) -> Read<Vec<u32>> {
-        let n = self.len(4)?;
-        (0..n).map(|_| self.u32()).collect()
+fn check(condition: bool, what: &str) -> Result<()> {
+    if condition {
+        Ok(())
+    } else {
+        Err(bad(what))
     }
 }
 
-/// Dimension stored in a checkpoint (to choose the engine type before decoding).
-pub fn checkpoint_dimension(bytes: &[u8]) -> Result<usize, Error> {
-    if bytes.len() < 16 || &bytes[..8] != MAGIC {
-        return Err(Error::Checkpoint("checkpoint: not a deltamix MD checkpoint (bad magic or version)".into()));
-    }
-    Ok(u64::from_le_bytes(bytes[8..16].try_into().unwrap()) as usize)
+/// `q` is `NONE` or a particle index below `n`.
+fn link(q: u32, n: usize) -> bool {
+    q == NONE || (q as usize) < n
 }
 
 impl<const D: usize> MdEngine<D> {
-    /// The complete state as bytes.
-    pub fn to_bytes(&self) -> Vec<u8> {
-        let mut w = Writer::default();
-        w.bytes.extend_from_slice(MAGIC);
-        w.u64(D as u64);
-        // Mixture.
-        let m = &self.mixture;
-        w.f64s(&m.masses);
-        w.f64s(&m.diameters);
-        w.f64s(&m.fractions);
-        w.f64(m.phi);
-        w.f64s(&m.alpha);
-        w.f64s(&m.delta);
-        w.f64s(&m.chi);
-        // Configuration.
-        let c = &self.config;
-        w.u64(c.particles as u64);
-        w.u64(c.seed);
-        w.f64(c.temperature);
-        w.f64(c.sample_interval);
-        w.u64(c.placement.code() as u64);
-        w.f64(c.melt_collisions_per_particle);
-        w.u64(c.gr_every);
-        w.f64(c.gr_range);
-        w.u64(c.gr_bins as u64);
-        w.f64(c.cells_per_particle);
-        w.f64(c.neighbour_shell);
-        // Rules in force (elastic while melting, the system's afterwards): stored as (α, Δ).
-        w.u64(self.rules.len() as u64);
-        for rule in &self.rules {
-            w.f64(rule.alpha);
-            w.f64(rule.delta);
-        }
-        w.f64(self.box_len);
-        // Particles.
-        w.u64(self.particles.len() as u64);
-        for p in &self.particles {
-            for k in 0..D {
-                w.f64(p.pos[k]);
-            }
-            for k in 0..D {
-                w.f64(p.vel[k]);
-            }
-            w.f64(p.time);
-            w.u32(p.next);
-            w.u32(p.species);
-        }
-        w.u64s(&self.particles.iter().map(|p| p.counter).collect::<Vec<u64>>());
-        for e in self.particles.iter().map(|p| &p.prediction) {
-            w.f64(e.collision_time);
-            w.f64(e.crossing_time);
-            w.u64(e.partner_counter);
-            w.u32(e.partner);
-            w.u32(e.crossing);
-        }
-        // Grid.
-        w.u64(self.grid.n as u64);
-        w.f64(self.grid.len);
-        w.u32s(&self.grid.head);
-        w.u32s(&self.particles.iter().map(|p| p.prev).collect::<Vec<u32>>());
-        for coord in self.particles.iter().map(|p| &p.coord) {
-            for k in 0..D {
-                w.u32(coord[k]);
-            }
-        }
-        // Calendar.
-        // The calendar is rebuilt from the predictions: its pop order is a function of the
-        // keys alone.
-        w.u32s(&self.ids);
-        // Neighbour lists (their order decides ties, so they are stored as they are).
-        let lists = &self.lists;
-        w.f64(lists.shell);
-        if lists.enabled() {
-            w.u64(lists.capacity as u64);
-            w.u64(lists.centre.len() as u64);
-            for centre in &lists.centre {
-                for k in 0..D {
-                    w.f64(centre[k]);
-                }
-            }
-            w.u32s(&lists.len);
-            w.u32s(&lists.entries);
-        }
-        // Clocks and counters.
-        w.f64(self.now);
-        w.f64(self.origin);
-        w.u64(self.events);
-        w.u64(self.collisions);
-        w.u64s(&self.pair_collisions);
-        w.bytes.extend_from_slice(&self.rng.state());
-        // Measurements.
-        let me = &self.measurements;
-        w.f64(me.interval);
-        w.u64(me.taken);
-        w.u64(me.sampling as u64);
-        w.u64(me.gr_every);
-        w.f64(me.energy);
-        w.f64(me.energy_time);
-        w.f64(me.energy_integral);
-        w.f64(me.virial);
-        let s = &me.series;
-        w.f64s(&s.time);
-        w.f64s(&s.temperatures);
-        w.f64s(&s.kurtosis);
-        w.u64s(&s.collisions);
-        w.f64s(&s.compressibility);
-        w.f64s(&s.structure_factor);
-        let h = &me.histograms;
-        w.f64(h.range);
-        w.u64(h.bins as u64);
-        w.u64(h.types as u64);
-        w.u64(h.samples);
-        w.u64s(&h.all);
-        w.u64s(&h.approaching);
-        w.u64(h.stride);
-        w.u64(h.snapshots.len() as u64);
-        for snap in &h.snapshots {
-            w.u64(snap.series_len);
-            w.u64(snap.samples);
-            w.u64s(&snap.all);
-            w.u64s(&snap.approaching);
-        }
-        w.bytes
+    /// The complete state in the crate's checkpoint container, with the caller's `metadata`.
+    pub fn checkpoint(&self, metadata: &str) -> Vec<u8> {
+        crate::checkpoint::save(KIND, metadata, &SavedState::of(self))
     }
 
-    /// Restores an engine from [`MdEngine::to_bytes`]; refuses truncated or foreign data.
-    pub fn from_bytes(bytes: &[u8]) -> Result<Self, Error> {
-        let dim = checkpoint_dimension(bytes)?;
-        if dim != D {
-            return Err(Error::Checkpoint(format!("checkpoint: holds a {dim}-dimensional state, expected {D}")));
+    /// Restores an engine from [`MdEngine::checkpoint`], with its metadata.
+    pub fn restore(bytes: &[u8]) -> Result<(Self, String)> {
+        let (state, metadata): (SavedState, String) = crate::checkpoint::load(KIND, bytes)?;
+        Ok((state.into_engine()?, metadata))
+    }
+}
+
+impl SavedState {
+    pub(crate) fn dim(&self) -> usize {
+        self.dim
+    }
+
+    pub(crate) fn of<const D: usize>(engine: &MdEngine<D>) -> Self {
+        let m = &engine.mixture;
+        let ps = &engine.particles;
+        let column = |f: &dyn Fn(&Particle<D>) -> f64| ps.iter().map(f).collect::<Vec<f64>>();
+        let particles = SavedParticles {
+            pos: ps.iter().flat_map(|p| p.pos).collect(),
+            vel: ps.iter().flat_map(|p| p.vel).collect(),
+            time: column(&|p| p.time),
+            next: ps.iter().map(|p| p.next).collect(),
+            species: ps.iter().map(|p| p.species).collect(),
+            collision_time: column(&|p| p.prediction.collision_time),
+            crossing_time: column(&|p| p.prediction.crossing_time),
+            partner_counter: ps.iter().map(|p| p.prediction.partner_counter).collect(),
+            partner: ps.iter().map(|p| p.prediction.partner).collect(),
+            crossing: ps.iter().map(|p| p.prediction.crossing).collect(),
+            counter: ps.iter().map(|p| p.counter).collect(),
+            coord: ps.iter().flat_map(|p| p.coord).collect(),
+            prev: ps.iter().map(|p| p.prev).collect(),
+        };
+        let lists = &engine.lists;
+        SavedState {
+            dim: D,
+            masses: m.masses.clone(),
+            diameters: m.diameters.clone(),
+            fractions: m.fractions.clone(),
+            phi: m.phi,
+            alpha: m.alpha.clone(),
+            delta: m.delta.clone(),
+            chi: m.chi.clone(),
+            config: engine.config.clone(),
+            rules: engine.rules.iter().map(|r| (r.alpha, r.delta)).collect(),
+            box_len: engine.box_len,
+            particles,
+            grid_n: engine.grid.n,
+            head: engine.grid.head.clone(),
+            ids: engine.ids.clone(),
+            lists: lists.enabled().then(|| SavedLists {
+                shell: lists.shell,
+                capacity: lists.capacity,
+                centre: lists.centre.iter().flatten().copied().collect(),
+                len: lists.len.clone(),
+                entries: lists.entries.clone(),
+            }),
+            now: engine.now,
+            origin: engine.origin,
+            events: engine.events,
+            collisions: engine.collisions,
+            pair_collisions: engine.pair_collisions.clone(),
+            rng: engine.rng.clone(),
+            measurements: engine.measurements.clone(),
         }
-        let mut r = Reader { bytes, at: 16 };
-        let masses = r.f64s()?;
-        let diameters = r.f64s()?;
-        let fractions = r.f64s()?;
-        let phi = r.f64()?;
-        let alpha = r.f64s()?;
-        let delta = r.f64s()?;
-        let chi = r.f64s()?;
-        let mixture = Mixture::new(D, masses, diameters, fractions, phi, alpha, delta, chi)
+    }
+
+    /// The engine, once every size, index and link is checked.
+    pub(crate) fn into_engine<const D: usize>(self) -> Result<MdEngine<D>> {
+        if self.dim != D {
+            return Err(Error::Checkpoint(format!("checkpoint: holds a {}-dimensional state, expected {D}", self.dim)));
+        }
+        let mixture = Mixture::new(D, self.masses, self.diameters, self.fractions, self.phi, self.alpha, self.delta, self.chi)
             .map_err(|e| Error::Checkpoint(format!("checkpoint: invalid mixture: {e}")))?;
         let s = mixture.species();
-        let config = MdConfig {
-            particles: r.u64()? as usize,
-            seed: r.u64()?,
-            temperature: r.f64()?,
-            sample_interval: r.f64()?,
-            placement: Placement::from_code(r.u64()? as u8).ok_or_else(|| Error::Checkpoint("checkpoint: bad placement code".into()))?,
-            melt_collisions_per_particle: r.f64()?,
-            gr_every: r.u64()?,
-            gr_range: r.f64()?,
-            gr_bins: r.u64()? as usize,
-            cells_per_particle: r.f64()?,
-            neighbour_shell: r.f64()?,
-        };
-        let n_rules = r.u64()? as usize;
-        if n_rules != s * s {
-            return Err(Error::Checkpoint("checkpoint: rule table of the wrong size".into()));
-        }
-        let mut rules = Vec::with_capacity(n_rules);
-        for k in 0..n_rules {
-            let (alpha, delta) = (r.f64()?, r.f64()?);
-            rules.push(crate::collision::PairRule::new(mixture.masses[k / s], mixture.masses[k % s], alpha, delta));
-        }
-        let box_len = r.f64()?;
-        let n = r.len(8 * (2 * D + 2))?;
-        if n != config.particles {
-            return Err(Error::Checkpoint("checkpoint: particle count disagrees with the configuration".into()));
-        }
-        let mut particles = Vec::with_capacity(n);
-        for _ in 0..n {
-            let mut pos = [0.0; D];
-            let mut vel = [0.0; D];
-            for x in pos.iter_mut() {
-                *x = r.f64()?;
-            }
-            for x in vel.iter_mut() {
-                *x = r.f64()?;
-            }
-            let time = r.f64()?;
-            let next = r.u32()?;
-            let species = r.u32()?;
-            if species as usize >= s {
-                return Err(Error::Checkpoint("checkpoint: particle of an unknown species".into()));
-            }
-            let mut particle = Particle::new(pos, vel, species);
-            particle.time = time;
-            particle.next = next;
-            particles.push(particle);
-        }
-        let counters = r.u64s()?;
-        let mut predictions = Vec::with_capacity(n);
-        for _ in 0..n {
-            predictions.push(Prediction {
-                collision_time: r.f64()?,
-                crossing_time: r.f64()?,
-                partner_counter: r.u64()?,
-                partner: r.u32()?,
-                crossing: r.u32()?,
-            });
-        }
-        let grid_n = r.u64()? as usize;
-        let grid_len = r.f64()?;
-        let head = r.u32s()?;
-        let prev = r.u32s()?;
-        let mut coord = Vec::with_capacity(n);
-        for _ in 0..n {
-            let mut c = [0u32; D];
-            for x in c.iter_mut() {
-                *x = r.u32()?;
-            }
-            coord.push(c);
-        }
-        let ids = r.u32s()?;
-        let shell = r.f64()?;
-        let sigma: Vec<f64> = (0..s * s).map(|k| mixture.sigma_ij(k / s, k % s)).collect();
-        let lists = if shell > 0.0 {
-            let mut lists = NeighbourLists::<D>::new(0, shell, &sigma);
-            lists.capacity = r.u64()? as usize;
-            let count = r.len(8 * D)?;
-            if count != n {
-                return Err(Error::Checkpoint("checkpoint: inconsistent sizes (corrupt data)".into()));
-            }
-            for _ in 0..n {
-                let mut c = [0.0; D];
-                for x in c.iter_mut() {
-                    *x = r.f64()?;
-                }
-                lists.centre.push(c);
-            }
-            lists.centre = huge_page_copy(&lists.centre);
-            lists.len = huge_page_copy(&r.u32s()?);
-            lists.entries = huge_page_copy(&r.u32s()?);
-            let consistent = lists.len.len() == n
-                && lists.entries.len() == n.saturating_mul(lists.capacity)
-                && lists.len.iter().all(|&l| l as usize <= lists.capacity)
-                && (0..n).all(|p| lists.of(p).iter().all(|&q| (q as usize) < n));
-            if !consistent {
-                return Err(Error::Checkpoint("checkpoint: inconsistent neighbour lists (corrupt data)".into()));
-            }
-            lists
-        } else {
-            NeighbourLists::none()
-        };
-        let now = r.f64()?;
-        let origin = r.f64()?;
-        let events = r.u64()?;
-        let collisions = r.u64()?;
-        let pair_collisions = r.u64s()?;
-        let rng = Xoshiro256PlusPlus::from_seed(r.take(32)?.try_into().unwrap());
-        let interval = r.f64()?;
-        let taken = r.u64()?;
-        let sampling = r.u64()? != 0;
-        let gr_every = r.u64()?;
-        let energy = r.f64()?;
-        let energy_time = r.f64()?;
-        let energy_integral = r.f64()?;
-        let virial = r.f64()?;
-        let series = Series {
-            time: r.f64s()?,
-            temperatures: r.f64s()?,
-            kurtosis: r.f64s()?,
-            collisions: r.u64s()?,
-            compressibility: r.f64s()?,
-            structure_factor: r.f64s()?,
-        };
-        let range = r.f64()?;
-        let bins = r.u64()? as usize;
-        let types = r.u64()? as usize;
-        let samples = r.u64()?;
-        let all = r.u64s()?;
-        let approaching = r.u64s()?;
-        let stride = r.u64()?;
-        let n_snapshots = r.len(32)?;
-        let mut snapshots = Vec::with_capacity(n_snapshots);
-        for _ in 0..n_snapshots {
-            snapshots.push(HistogramSnapshot { series_len: r.u64()?, samples: r.u64()?, all: r.u64s()?, approaching: r.u64s()? });
-        }
-        if r.at != bytes.len() {
-            return Err(Error::Checkpoint("checkpoint: trailing data after the state".into()));
-        }
-        let cells = grid_n.checked_pow(D as u32).unwrap_or(usize::MAX);
-        let consistent = counters.len() == n
-            && head.len() == cells
-            && prev.len() == n
-            && ids.len() == n
-            && ids.iter().all(|&id| (id as usize) < n)
-            && pair_collisions.len() == s * s
-            && all.len() == types * bins
-            && approaching.len() == types * bins
-            && types == s * (s + 1) / 2
-            && coord.iter().all(|c| c.iter().all(|&x| (x as usize) < grid_n));
-        if !consistent {
-            return Err(Error::Checkpoint("checkpoint: inconsistent sizes (corrupt data)".into()));
-        }
-        let sigma2 = (0..s * s)
-            .map(|k| {
-                let sigma = mixture.sigma_ij(k / s, k % s);
-                sigma * sigma
+        let config = self.config;
+        config.validate().map_err(|e| Error::Checkpoint(format!("checkpoint: invalid configuration: {e}")))?;
+        let n = config.particles;
+        let now = self.now;
+        check(now.is_finite() && now >= 0.0 && self.origin.is_finite(), "clock")?;
+        check(self.box_len.is_finite() && self.box_len > 0.0, "box length")?;
+        check(self.rules.len() == s * s, "rule table size")?;
+        check(self.rules.iter().all(|&(a, d)| a > 0.0 && a <= 1.0 && d.is_finite() && d >= 0.0), "rule coefficients")?;
+        let rules = (0..s * s)
+            .map(|k| PairRule::new(mixture.masses[k / s], mixture.masses[k % s], self.rules[k].0, self.rules[k].1))
+            .collect();
+
+        // Particles: sizes, then every index.
+        let p = &self.particles;
+        let vectors = n.checked_mul(D).ok_or_else(|| bad("particle count"))?;
+        check([p.pos.len(), p.vel.len(), p.coord.len()].iter().all(|&l| l == vectors), "particle arrays' sizes")?;
+        let scalars = [
+            p.time.len(),
+            p.next.len(),
+            p.species.len(),
+            p.collision_time.len(),
+            p.crossing_time.len(),
+            p.partner_counter.len(),
+            p.partner.len(),
+            p.crossing.len(),
+            p.counter.len(),
+            p.prev.len(),
+        ];
+        check(scalars.iter().all(|&l| l == n), "particle arrays' sizes")?;
+        check(p.pos.iter().chain(&p.vel).chain(&p.time).all(|x| x.is_finite()), "non-finite position, velocity or clock")?;
+        check(p.time.iter().all(|&t| t <= now), "particle clock ahead of the current time")?;
+        // Keys are never in the past (`!(t >= now)` also refuses NaN).
+        check(p.collision_time.iter().chain(&p.crossing_time).all(|&t| t >= now), "event predicted in the past")?;
+        check(p.species.iter().all(|&k| (k as usize) < s), "particle of an unknown species")?;
+        check(p.crossing.iter().all(|&c| (c as usize) < 2 * D), "crossing code")?;
+        check(p.next.iter().chain(&p.prev).chain(&p.partner).all(|&q| link(q, n)), "particle index out of range")?;
+        let grid_n = self.grid_n;
+        check(grid_n >= 3 && grid_n < NONE as usize, "cells per side")?;
+        check(p.coord.iter().all(|&c| (c as usize) < grid_n), "cell coordinates out of range")?;
+        let cells = grid_n.checked_pow(D as u32).ok_or_else(|| bad("cell count"))?;
+        check(self.head.len() == cells && self.head.iter().all(|&q| link(q, n)), "cell heads")?;
+        let particles: Vec<Particle<D>> = (0..n)
+            .map(|i| {
+                let mut particle = Particle::new(
+                    std::array::from_fn(|k| p.pos[i * D + k]),
+                    std::array::from_fn(|k| p.vel[i * D + k]),
+                    p.species[i],
+                );
+                particle.time = p.time[i];
+                particle.next = p.next[i];
+                particle.prev = p.prev[i];
+                particle.counter = p.counter[i];
+                particle.coord = std::array::from_fn(|k| p.coord[i * D + k]);
+                particle.prediction = Prediction {
+                    collision_time: p.collision_time[i],
+                    crossing_time: p.crossing_time[i],
+                    partner_counter: p.partner_counter[i],
+                    partner: p.partner[i],
+                    crossing: p.crossing[i],
+                };
+                particle
             })
             .collect();
-        for (k, particle) in particles.iter_mut().enumerate() {
-            particle.counter = counters[k];
-            particle.prediction = predictions[k];
-            particle.prev = prev[k];
-            particle.coord = coord[k];
+        let grid = Grid { n: grid_n, len: self.box_len / grid_n as f64, head: huge_page_copy(&self.head) };
+        check_cell_lists(&grid, &particles)?;
+        let mut seen = vec![false; n];
+        for &id in &self.ids {
+            check((id as usize) < n && !std::mem::replace(&mut seen[id as usize], true), "particle ids are not a permutation")?;
         }
-        let calendar = Calendar::new(&predictions.iter().map(|e| e.key()).collect::<Vec<f64>>());
-        let pipeline = super::engine::Pipeline::new(n, std::mem::size_of::<super::engine::Particle<D>>(), lists.enabled());
+        check(self.ids.len() == n, "particle ids are not a permutation")?;
+
+        let sigma: Vec<f64> = (0..s * s).map(|k| mixture.sigma_ij(k / s, k % s)).collect();
+        let lists = match self.lists {
+            None => NeighbourLists::none(),
+            Some(saved) => restore_lists::<D>(saved, n, &sigma)?,
+        };
+        check(self.pair_collisions.len() == s * s, "pair collision counts' size")?;
+        check_measurements(&self.measurements, s)?;
+
+        let sigma2 = sigma.iter().map(|x| x * x).collect();
+        let keys: Vec<f64> = particles.iter().map(|e| e.prediction.key()).collect();
+        let pipeline = Pipeline::new(n, std::mem::size_of::<Particle<D>>(), lists.enabled());
         Ok(MdEngine {
             mixture,
             config,
             rules,
             sigma2,
-            box_len,
+            box_len: self.box_len,
             // Backed by huge pages, as a fresh engine's arrays.
             particles: huge_page_copy(&particles),
-            grid: Grid { n: grid_n, len: grid_len, head: huge_page_copy(&head) },
-            calendar,
+            grid,
+            calendar: Calendar::new(&keys),
             now,
-            origin,
-            events,
-            collisions,
-            pair_collisions,
-            rng,
-            measurements: Measurements {
-                interval,
-                taken,
-                sampling,
-                gr_every,
-                energy,
-                energy_time,
-                energy_integral,
-                virial,
-                series,
-                histograms: PairHistograms { range, bins, types, samples, all, approaching, snapshots, stride },
-            },
-            ids,
+            origin: self.origin,
+            events: self.events,
+            collisions: self.collisions,
+            pair_collisions: self.pair_collisions,
+            rng: self.rng,
+            measurements: self.measurements,
+            ids: self.ids,
             lists,
-            scratch: super::engine::Spare(Vec::new()),
-            spare: super::engine::Spare(Vec::new()),
+            scratch: Spare(Vec::new()),
+            spare: Spare(Vec::new()),
             pipeline,
-            codegen: super::engine::Codegen::detect(),
+            codegen: Codegen::detect(),
         })
+    }
+}
+
+/// Every particle in exactly one cell list, the one of its coordinates, with its back link.
+fn check_cell_lists<const D: usize>(grid: &Grid<D>, particles: &[Particle<D>]) -> Result<()> {
+    let mut seen = vec![false; particles.len()];
+    let mut count = 0usize;
+    for (cell, &first) in grid.head.iter().enumerate() {
+        let (mut q, mut prev) = (first, NONE);
+        while q != NONE {
+            let particle = &particles[q as usize];
+            check(!std::mem::replace(&mut seen[q as usize], true), "a particle in two cell lists")?;
+            check(grid.index(&particle.coord) == cell && particle.prev == prev, "broken cell list")?;
+            count += 1;
+            prev = q;
+            q = particle.next;
+        }
+    }
+    check(count == particles.len(), "a particle in no cell list")
+}
+
+/// Neighbour lists of `n` particles: sizes, indices, no duplicates, symmetric.
+fn restore_lists<const D: usize>(saved: SavedLists, n: usize, sigma: &[f64]) -> Result<NeighbourLists<D>> {
+    check(saved.shell.is_finite() && saved.shell > 0.0, "neighbour-list shell")?;
+    let capacity = saved.capacity;
+    let slots = n.checked_mul(capacity).ok_or_else(|| bad("neighbour-list capacity"))?;
+    check(capacity >= 1 && saved.entries.len() == slots, "neighbour-list capacity")?;
+    check(saved.len.len() == n && saved.centre.len() == n * D, "neighbour-list sizes")?;
+    check(saved.centre.iter().all(|x| x.is_finite()), "non-finite neighbour-list centre")?;
+    check(saved.len.iter().all(|&l| l as usize <= capacity), "neighbour-list length")?;
+    let mut lists = NeighbourLists::<D>::new(0, saved.shell, sigma);
+    lists.capacity = capacity;
+    lists.len = huge_page_copy(&saved.len);
+    lists.entries = huge_page_copy(&saved.entries);
+    let centre: Vec<[f64; D]> = (0..n).map(|p| std::array::from_fn(|k| saved.centre[p * D + k])).collect();
+    lists.centre = huge_page_copy(&centre);
+    for p in 0..n {
+        let list = lists.of(p);
+        check(list.iter().all(|&q| (q as usize) < n && q as usize != p), "neighbour index out of range")?;
+    }
+    for p in 0..n {
+        let list = lists.of(p);
+        for (i, &q) in list.iter().enumerate() {
+            check(!list[i + 1..].contains(&q), "neighbour listed twice")?;
+            check(lists.of(q as usize).contains(&(p as u32)), "neighbour lists not symmetric")?;
+        }
+    }
+    Ok(lists)
+}
+
+/// The accumulators' and the series' sizes agree with `s` species and with each other.
+fn check_measurements(m: &Measurements, s: usize) -> Result<()> {
+    check(m.interval.is_finite() && m.interval > 0.0, "sample interval")?;
+    let h = &m.histograms;
+    let types = s * (s + 1) / 2;
+    check(h.types == types, "histogram pair types")?;
+    check(h.bins >= 1 && h.range.is_finite() && h.range > 0.0 && h.stride >= 1, "histogram bins, range or stride")?;
+    let size = types.checked_mul(h.bins).ok_or_else(|| bad("histogram size"))?;
+    check(h.all.len() == size && h.approaching.len() == size, "histogram size")?;
+    let series = &m.series;
+    let k = series.time.len();
+    check(
+        h.snapshots.iter().all(|snap| snap.all.len() == size && snap.approaching.len() == size && snap.series_len <= k as u64),
+        "histogram snapshots",
+    )?;
+    let sized = |len: usize, per: usize| k.checked_mul(per) == Some(len);
+    check(
+        m.taken == k as u64
+            && sized(series.temperatures.len(), s)
+            && sized(series.kurtosis.len(), s)
+            && sized(series.collisions.len(), s * s)
+            && sized(series.compressibility.len(), 1)
+            && sized(series.structure_factor.len(), s + 1),
+        "time series sizes",
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::md::config::Neighbours;
+    use crate::md::Md;
+    use rand::{RngExt, SeedableRng};
+
+    fn engine(dim: usize, phi: f64, neighbours: Neighbours) -> Md {
+        let mixture = Mixture::new(dim, vec![1.0, 2.0], vec![1.0, 0.9], vec![0.5, 0.5], phi, vec![0.8; 4], vec![0.3; 4], vec![1.0; 4]).unwrap();
+        let mut config = MdConfig::new(300);
+        config.seed = 4;
+        config.sample_interval = 0.05;
+        config.gr_every = 2;
+        config.neighbours = neighbours;
+        let mut md = Md::new(&mixture, config).unwrap();
+        md.run(3000, f64::INFINITY, u64::MAX);
+        md
+    }
+
+    fn saved(md: &Md) -> SavedState {
+        match md {
+            Md::Disks(e) => SavedState::of(&**e),
+            Md::Spheres(e) => SavedState::of(&**e),
+        }
+    }
+
+    fn refused(state: &SavedState) -> String {
+        let bytes = crate::checkpoint::save(KIND, "", state);
+        match Md::restore(&bytes) {
+            Err(Error::Checkpoint(message)) => message,
+            Err(other) => panic!("not a checkpoint error: {other}"),
+            Ok(_) => panic!("a damaged state was restored"),
+        }
+    }
+
+    /// Damaged indices, links, sizes and lists behind a valid checksum are refused, each with
+    /// one line.
+    #[test]
+    fn inconsistent_states_are_refused_with_one_line() {
+        let cells = engine(2, 0.3, Neighbours::Cells);
+        let lists = engine(3, 0.25, Neighbours::Lists { shell: 0.5 });
+        type Damage = fn(&mut SavedState);
+        let damages: [(&str, Damage); 16] = [
+            ("species", |s| s.particles.species[7] = 2),
+            ("cell head", |s| s.head[0] = 10_000),
+            ("next link", |s| s.particles.next[3] = 301),
+            ("cell loop", |s| {
+                let first = s.head.iter().position(|&q| q != NONE).unwrap();
+                let q = s.head[first] as usize;
+                s.particles.next[q] = q as u32;
+            }),
+            ("partner", |s| s.particles.partner[0] = 300),
+            ("crossing code", |s| s.particles.crossing[1] = 6),
+            ("coordinates", |s| s.particles.coord[0] = s.grid_n as u32),
+            ("ids", |s| s.ids[1] = s.ids[0]),
+            ("particle count", |s| s.config.particles = 299),
+            ("pair counts", |s| s.pair_collisions.pop().map(|_| ()).unwrap()),
+            ("series", |s| s.measurements.series.temperatures.push(1.0)),
+            ("histograms", |s| s.measurements.histograms.bins += 1),
+            ("stride", |s| s.measurements.histograms.stride = 0),
+            ("clock", |s| s.particles.time[0] = s.now + 1.0),
+            ("past event", |s| s.particles.crossing_time[0] = f64::NAN),
+            ("grid", |s| s.grid_n = 2),
+        ];
+        for (name, damage) in damages {
+            let mut state = saved(&cells);
+            damage(&mut state);
+            let message = refused(&state);
+            assert!(message.starts_with("checkpoint: ") && !message.contains('\n'), "{name}: {message}");
+        }
+        let list_damages: [(&str, Damage); 4] = [
+            ("asymmetric", |s| {
+                let l = s.lists.as_mut().unwrap();
+                let p = l.len.iter().position(|&k| k > 0).unwrap();
+                l.len[p] -= 1;
+            }),
+            ("duplicate", |s| {
+                let l = s.lists.as_mut().unwrap();
+                let p = l.len.iter().position(|&k| k >= 2).unwrap();
+                l.entries[p * l.capacity + 1] = l.entries[p * l.capacity];
+            }),
+            ("capacity", |s| s.lists.as_mut().unwrap().capacity = 0),
+            ("entry", |s| {
+                let l = s.lists.as_mut().unwrap();
+                let p = l.len.iter().position(|&k| k > 0).unwrap();
+                l.entries[p * l.capacity] = p as u32;
+            }),
+        ];
+        assert!(saved(&lists).lists.is_some());
+        for (name, damage) in list_damages {
+            let mut state = saved(&lists);
+            damage(&mut state);
+            let message = refused(&state);
+            assert!(message.starts_with("checkpoint: "), "{name}: {message}");
+        }
+    }
+
+    /// Random bytes of the state changed and the checksum recomputed: the state is refused, or
+    /// restored and runs; never a panic.
+    #[test]
+    fn damaged_payloads_with_valid_checksums_never_panic() {
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(8);
+        for md in [engine(2, 0.3, Neighbours::Cells), engine(3, 0.25, Neighbours::Lists { shell: 0.5 })] {
+            let bytes = md.checkpoint("");
+            let body = bytes.len() - 4;
+            let start = crate::checkpoint::MAGIC.len() + 1 + KIND.len();
+            for _ in 0..300 {
+                let mut damaged = bytes[..body].to_vec();
+                for _ in 0..rng.random_range(1..4) {
+                    let at = rng.random_range(start..body);
+                    damaged[at] = rng.random::<u8>();
+                }
+                let checksum = crc32fast::hash(&damaged);
+                damaged.extend_from_slice(&checksum.to_le_bytes());
+                if let Ok((mut restored, _)) = Md::restore(&damaged) {
+                    restored.run(500, f64::INFINITY, 5000);
+                }
+            }
+        }
     }
 }

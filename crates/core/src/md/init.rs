@@ -2,7 +2,17 @@
 //! momentum at the requested temperature, melting after a lattice start. Reproducible from the
 //! seed.
 
-use super::engine::{MdConfig, MdEngine, Particle, Placement, NONE, RANDOM_PLACEMENT_LIMIT};
+use super::calendar::Calendar;
+use super::config::{MdConfig, Placement};
+use super::engine::MdEngine;
+use super::grid::Grid;
+use super::measure::Measurements;
+use super::neighbours::NeighbourLists;
+use super::particle::Particle;
+use super::predict::Codegen;
+use super::prefetch::Pipeline;
+use crate::collision::PairRule;
+use crate::util::{huge_page_copy, huge_page_filled, Spare, NONE};
 use crate::error::Error;
 use crate::mixture::Mixture;
 use rand::{RngExt, SeedableRng};
@@ -17,7 +27,7 @@ pub(crate) fn build<const D: usize>(mixture: &Mixture, config: MdConfig) -> Resu
     let density = mixture.number_density();
     let box_len = (n as f64 / density).powf(1.0 / D as f64);
     let sigma_max = mixture.diameters.iter().cloned().fold(0.0, f64::max);
-    let grid_n = MdEngine::<D>::grid_size(box_len, sigma_max, n, config.cells_per_particle, mixture.phi)?;
+    let grid_n = Grid::<D>::cells_per_side(box_len, sigma_max, n, config.cells.per_particle(D, mixture.phi))?;
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(config.seed);
 
     // Species of each particle: species-sorted, largest diameters placed first.
@@ -28,12 +38,7 @@ pub(crate) fn build<const D: usize>(mixture: &Mixture, config: MdConfig) -> Resu
         species.extend(std::iter::repeat_n(kind as u32, counts[kind]));
     }
 
-    let limit = RANDOM_PLACEMENT_LIMIT[D - 2];
-    let lattice = match config.placement {
-        Placement::Lattice => true,
-        Placement::Random => false,
-        Placement::Auto => mixture.phi > limit,
-    };
+    let lattice = config.placement.resolve(D, mixture.phi) == Placement::Lattice;
     let positions = if lattice {
         lattice_positions::<D>(mixture, &mut species, box_len, &mut rng)?
     } else {
@@ -53,9 +58,9 @@ pub(crate) fn build<const D: usize>(mixture: &Mixture, config: MdConfig) -> Resu
         // so the velocities stay Maxwellian at the requested temperature.
         let s = mixture.species();
         let elastic = (0..s * s)
-            .map(|k| crate::collision::PairRule::new(mixture.masses[k / s], mixture.masses[k % s], 1.0, 0.0))
+            .map(|k| PairRule::new(mixture.masses[k / s], mixture.masses[k % s], 1.0, 0.0))
             .collect();
-        let mut melt = MdEngine::<D>::assemble(mixture, config.clone(), box_len, grid_n, particles, rng.clone(), elastic);
+        let mut melt = assemble::<D>(mixture, config.clone(), box_len, grid_n, particles, rng.clone(), elastic);
         let target = (config.melt_collisions_per_particle * n as f64).ceil() as u64;
         melt.measurements.disable_sampling();
         melt.run(target, f64::INFINITY, u64::MAX);
@@ -77,7 +82,79 @@ pub(crate) fn build<const D: usize>(mixture: &Mixture, config: MdConfig) -> Resu
             })
             .collect();
     }
-    Ok(MdEngine::assemble(mixture, config, box_len, grid_n, particles, rng, rules))
+    Ok(assemble(mixture, config, box_len, grid_n, particles, rng, rules))
+}
+
+/// Assembles an engine around placed particles (used by the initial-state builder).
+fn assemble<const D: usize>(
+    mixture: &Mixture,
+    config: MdConfig,
+    box_len: f64,
+    grid_n: usize,
+    particles: Vec<Particle<D>>,
+    rng: Xoshiro256PlusPlus,
+    rules: Vec<PairRule>,
+) -> MdEngine<D> {
+    let s = mixture.species();
+    let sigma2 = (0..s * s)
+        .map(|k| {
+            let sigma = mixture.sigma_ij(k / s, k % s);
+            sigma * sigma
+        })
+        .collect();
+    let n = particles.len();
+    let sigma_max = mixture.diameters.iter().cloned().fold(0.0, f64::max);
+    let requested = config.neighbours.shell(D, mixture.phi);
+    // Narrowed to fit three cells of σ_max + shell per side.
+    let shell = (requested * sigma_max).min(box_len / (3.0 * (1.0 + 1e-9)) - sigma_max);
+    let (lists, grid_n) = if shell >= 0.05 * sigma_max {
+        let sigma: Vec<f64> = (0..s * s).map(|k| mixture.sigma_ij(k / s, k % s)).collect();
+        let grid_n = Grid::<D>::cells_per_side(box_len, sigma_max + shell, n, config.cells.per_particle(D, mixture.phi))
+            .expect("the shell was narrowed to fit three cells");
+        (NeighbourLists::new(n, shell, &sigma), grid_n)
+    } else {
+        (NeighbourLists::none(), grid_n)
+    };
+    let grid = Grid { n: grid_n, len: box_len / grid_n as f64, head: huge_page_filled(grid_n.pow(D as u32), NONE) };
+    let measurements = Measurements::new(mixture, &config, box_len, n);
+    let pipeline = Pipeline::new(n, std::mem::size_of::<Particle<D>>(), lists.enabled());
+    let mut engine = MdEngine {
+        mixture: mixture.clone(),
+        config,
+        rules,
+        sigma2,
+        box_len,
+        particles: huge_page_copy(&particles),
+        grid,
+        calendar: Calendar::new(&[]),
+        now: 0.0,
+        origin: 0.0,
+        events: 0,
+        collisions: 0,
+        pair_collisions: vec![0; s * s],
+        rng,
+        measurements,
+        ids: (0..n as u32).collect(),
+        lists,
+        scratch: Spare(Vec::new()),
+        spare: Spare(Vec::new()),
+        pipeline,
+        codegen: Codegen::detect(),
+    };
+    for p in 0..n {
+        let coord = engine.grid.coord_of(&engine.particles[p].pos);
+        engine.particles[p].coord = coord;
+        engine.grid.insert(&mut engine.particles, p);
+    }
+    if engine.lists.enabled() {
+        for p in 0..n {
+            engine.lists.centre[p] = engine.particles[p].pos;
+        }
+    }
+    engine.predict_all();
+    engine.renumber_in_cell_order();
+    engine.measurements.reset_energy(engine.kinetic_energy(), 0.0);
+    engine
 }
 
 /// Gaussian velocities of variance `T/m_i` per component, zero total momentum, rescaled so that

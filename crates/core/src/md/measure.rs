@@ -19,15 +19,17 @@
 //! doubles whenever more than [`MAX_SNAPSHOTS`] are held, so that the histogram over any late
 //! window of the run can be recovered, with memory bounded, identically however the run was cut.
 
-use super::engine::{MdConfig, Particle};
+use super::config::MdConfig;
+use super::particle::Particle;
 use crate::mixture::Mixture;
 use crate::observables::SpeciesMoments;
+use serde::{Deserialize, Serialize};
 
 /// Histogram snapshots kept at most (then thinned to every other one).
 pub const MAX_SNAPSHOTS: usize = 64;
 
 /// The sampled time series; `n` samples, `s` species. Row-major flat arrays.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Series {
     /// Absolute sample times, `n`.
     pub time: Vec<f64>,
@@ -44,7 +46,7 @@ pub struct Series {
 }
 
 /// Cumulative histograms at one moment of the run.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HistogramSnapshot {
     /// Number of series samples recorded when the snapshot was taken.
     pub series_len: u64,
@@ -56,7 +58,7 @@ pub struct HistogramSnapshot {
 
 /// Pair-distance histograms, `types×bins` with `types = s(s+1)/2` in the order
 /// (0,0), (0,1), ..., (0,s−1), (1,1), ...
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PairHistograms {
     pub range: f64,
     pub bins: usize,
@@ -77,7 +79,7 @@ pub(crate) struct SampleInput<'a, const D: usize> {
     pub pair_collisions: &'a [u64],
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Measurements {
     pub interval: f64,
     /// Samples taken; the next one is due at absolute time `(taken + 1)·interval`.

@@ -7,27 +7,42 @@
 //! from particle 1 to particle 2. In the elastic limit (α = 1, Δ = 0) this is an ordinary
 //! hard-particle EDMD: energy and momentum are conserved to round-off.
 //!
-//! See [`engine`] for the algorithm, [`measure`] for what is measured, [`checkpoint`] for the
-//! saved state. [`Md`] hides the dimension behind one type for the bindings.
+//! See [`engine`] for the algorithm (the event loop; prediction in `predict`, the cell grid in
+//! `grid`, prefetching in `prefetch`), [`config`] for the run parameters and their defaults,
+//! [`measure`] for what is measured, [`checkpoint`] for the saved state. [`Md`] hides the
+//! dimension behind one type for the bindings.
 //!
 //! [`Mixture::number_density`]: crate::mixture::Mixture::number_density
 //! [`PairRule`]: crate::collision::PairRule
 
 mod calendar;
 pub mod checkpoint;
+pub mod config;
 pub mod engine;
+mod grid;
 mod init;
-mod neighbours;
+mod invariants;
 pub mod measure;
+mod neighbours;
+mod particle;
+mod predict;
+mod prefetch;
+#[cfg(test)]
+mod tests;
 
-pub use engine::{auto_cells_per_particle, auto_neighbour_shell, MdConfig, MdEngine, Placement, RunOutcome, RANDOM_PLACEMENT_LIMIT};
+pub use config::{
+    auto_cells_per_particle, auto_choices, auto_neighbour_shell, AutoChoices, CellRule, MdConfig, Neighbours, Placement,
+    RANDOM_PLACEMENT_LIMIT,
+};
+pub use engine::{MdEngine, RunOutcome};
 pub use measure::{pair_type, HistogramSnapshot, Measurements, PairHistograms, Series};
+pub use predict::{cell_pair_test, PairTest, LIST_PAIR_TEST};
 
-use crate::error::Error;
+use crate::error::{Error, Result};
 use crate::mixture::Mixture;
 
 /// An MD simulation of either dimension.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub enum Md {
     Disks(Box<MdEngine<2>>),
     Spheres(Box<MdEngine<3>>),
@@ -44,7 +59,7 @@ macro_rules! dispatch {
 
 impl Md {
     /// A new simulation of `mixture` (its `dim` chooses disks or spheres).
-    pub fn new(mixture: &Mixture, config: MdConfig) -> Result<Md, Error> {
+    pub fn new(mixture: &Mixture, config: MdConfig) -> Result<Md> {
         match mixture.dim {
             2 => Ok(Md::Disks(Box::new(MdEngine::<2>::new(mixture, config)?))),
             3 => Ok(Md::Spheres(Box::new(MdEngine::<3>::new(mixture, config)?))),
@@ -52,17 +67,30 @@ impl Md {
         }
     }
 
-    /// Restores a simulation saved with [`Md::to_bytes`].
-    pub fn from_bytes(bytes: &[u8]) -> Result<Md, Error> {
-        match checkpoint::checkpoint_dimension(bytes)? {
-            2 => Ok(Md::Disks(Box::new(MdEngine::<2>::from_bytes(bytes)?))),
-            3 => Ok(Md::Spheres(Box::new(MdEngine::<3>::from_bytes(bytes)?))),
-            d => Err(Error::Invalid(format!("checkpoint: unsupported dimension {d}"))),
-        }
+    /// The complete state in the crate's checkpoint container, with the caller's `metadata`
+    /// (opaque here: the Python layer keeps its JSON header there).
+    pub fn checkpoint(&self, metadata: &str) -> Vec<u8> {
+        dispatch!(self, e => e.checkpoint(metadata))
     }
 
-    pub fn to_bytes(&self) -> Vec<u8> {
-        dispatch!(self, e => e.to_bytes())
+    /// Restores a simulation saved with [`Md::checkpoint`], with its metadata.
+    pub fn restore(bytes: &[u8]) -> Result<(Md, String)> {
+        let (state, metadata): (checkpoint::SavedState, String) = crate::checkpoint::load(checkpoint::KIND, bytes)?;
+        let md = match state.dim() {
+            2 => Md::Disks(Box::new(state.into_engine::<2>()?)),
+            3 => Md::Spheres(Box::new(state.into_engine::<3>()?)),
+            d => return Err(Error::Checkpoint(format!("checkpoint: unsupported dimension {d}"))),
+        };
+        Ok((md, metadata))
+    }
+
+    /// Whether both are in the same state, bit for bit ([`MdEngine::same_state`]).
+    pub fn same_state(&self, other: &Md) -> bool {
+        match (self, other) {
+            (Md::Disks(a), Md::Disks(b)) => a.same_state(b),
+            (Md::Spheres(a), Md::Spheres(b)) => a.same_state(b),
+            _ => false,
+        }
     }
 
     pub fn dim(&self) -> usize {
@@ -83,7 +111,7 @@ impl Md {
     /// For side-by-side benchmarks (`examples/codegen_ab.rs`).
     #[doc(hidden)]
     pub fn use_wide_codegen(&mut self, wide: bool) -> bool {
-        let supported = engine::Codegen::detect().wide;
+        let supported = predict::Codegen::detect().wide;
         dispatch!(self, e => e.codegen.wide = wide && supported);
         wide && supported
     }
@@ -136,7 +164,7 @@ impl Md {
     pub fn min_distance_ratio(&self) -> (f64, usize, usize) {
         dispatch!(self, e => e.min_distance_ratio())
     }
-    pub fn check_invariants(&self) -> Result<(), String> {
+    pub fn check_invariants(&self) -> std::result::Result<(), String> {
         dispatch!(self, e => e.check_invariants())
     }
 }

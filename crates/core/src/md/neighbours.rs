@@ -16,9 +16,9 @@
 //! Lists live in one flat array, `capacity` slots per particle; a list that overflows doubles
 //! every list's capacity (rare: capacities settle after the first rebuilds).
 
-use super::engine::{huge_page_filled, NONE};
+use crate::util::{huge_page_filled, Spare, NONE};
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub(crate) struct NeighbourLists<const D: usize> {
     /// Shell width (absolute length); the displacement allowed from the centre is half of it.
     pub shell: f64,
@@ -34,11 +34,11 @@ pub(crate) struct NeighbourLists<const D: usize> {
     /// `entries[p·capacity .. p·capacity + len[p]]`: the neighbours of `p`.
     pub entries: Vec<u32>,
     pub len: Vec<u32>,
-    /// The previous entry, length and centre arrays, reused by the next renumbering (see
-    /// `engine::Spare`).
-    pub spare: super::engine::Spare<u32>,
-    pub spare_len: super::engine::Spare<u32>,
-    pub spare_centre: super::engine::Spare<[f64; D]>,
+    /// The previous entry, length and centre arrays, reused by the next renumbering (not
+    /// part of the state).
+    pub spare: Spare<u32>,
+    pub spare_len: Spare<u32>,
+    pub spare_centre: Spare<[f64; D]>,
 }
 
 impl<const D: usize> NeighbourLists<D> {
@@ -53,9 +53,9 @@ impl<const D: usize> NeighbourLists<D> {
             capacity: 16,
             entries: huge_page_filled(16 * n, NONE),
             len: huge_page_filled(n, 0),
-            spare: super::engine::Spare(Vec::new()),
-            spare_len: super::engine::Spare(Vec::new()),
-            spare_centre: super::engine::Spare(Vec::new()),
+            spare: Spare(Vec::new()),
+            spare_len: Spare(Vec::new()),
+            spare_centre: Spare(Vec::new()),
         }
     }
 
@@ -69,10 +69,21 @@ impl<const D: usize> NeighbourLists<D> {
             capacity: 0,
             entries: Vec::new(),
             len: Vec::new(),
-            spare: super::engine::Spare(Vec::new()),
-            spare_len: super::engine::Spare(Vec::new()),
-            spare_centre: super::engine::Spare(Vec::new()),
+            spare: Spare(Vec::new()),
+            spare_len: Spare(Vec::new()),
+            spare_centre: Spare(Vec::new()),
         }
+    }
+
+    /// Whether both hold the same lists (the reused buffers left out).
+    pub fn same_state(&self, other: &Self) -> bool {
+        self.shell == other.shell
+            && self.half_shell2 == other.half_shell2
+            && self.cutoff2 == other.cutoff2
+            && self.centre == other.centre
+            && self.capacity == other.capacity
+            && self.entries == other.entries
+            && self.len == other.len
     }
 
     #[inline(always)]
