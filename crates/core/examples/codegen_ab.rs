@@ -6,8 +6,8 @@
 //! portable one. Both follow the same trajectory bit for bit (checked at the end), so every
 //! round times exactly the same events on each, back to back (order alternating between rounds)
 //! within a fraction of a second: slow and fast phases of a shared host, which last seconds,
-//! fall on both alike. Prints collisions per CPU-second
-//! of each and the median of the per-round ratios wide / portable.
+//! fall on both alike. Prints collisions per CPU-second of each and the median of the
+//! per-round ratios wide / portable.
 
 use deltamix_core::md::{Md, MdConfig};
 use deltamix_core::mixture::Mixture;
