@@ -17,8 +17,11 @@ const CHUNK_EVENTS: u64 = 200_000;
 
 /// An event-driven MD simulation of a Δ-model mixture (see `deltamix_core::md`).
 ///
-/// Arguments are those of `System.core_arguments()` plus the run parameters; times in the
-/// system's unit. Positions are in `[0, L)^d`, arrays of shape `(N, d)`.
+/// Arguments are those of `System.core_arguments()` plus the run parameters; a run parameter
+/// left at `None` takes the engine's default (`md_defaults()`), and `cells_per_particle` /
+/// `neighbour_shell` at `None` the engine's automatic choice (`md_auto_choices(dim, phi)`;
+/// a shell of 0 means cell crossings). Times in the system's unit. Positions are in
+/// `[0, L)^d`, arrays of shape `(N, d)`.
 #[pyclass(module = "deltamix._core")]
 pub struct MdSimulation {
     engine: Md,

@@ -97,7 +97,6 @@ pub(crate) struct Calendar {
     pub(crate) loads: u64,
 }
 
-
 /// The key order `(time, owner)`, without short-circuit branches.
 #[inline(always)]
 fn earlier(a: &Entry, b: &Entry) -> bool {

@@ -35,7 +35,6 @@ use crate::mixture::Mixture;
 use crate::util::{Spare, NONE};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-
 /// What a call to [`MdEngine::run`] did.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RunOutcome {
@@ -47,7 +46,6 @@ pub struct RunOutcome {
     /// [`crate::observables::oversampled`]): the gas cools with no steady state.
     pub oversampled: bool,
 }
-
 
 /// Event-driven MD of a Δ-model mixture of hard disks (`D = 2`) or spheres (`D = 3`).
 ///
@@ -502,5 +500,4 @@ impl<const D: usize> MdEngine<D> {
         }
         total
     }
-
 }

@@ -562,7 +562,6 @@ impl<const D: usize> MdEngine<D> {
         prediction.partner == NONE || self.particles[prediction.partner as usize].counter == prediction.partner_counter
     }
 
-
     /// For `p`'s predicted crossing: the cell it will enter and the layer `(axis, ±1)` of that
     /// cell's neighbourhood its scan will read (as [`MdEngine::cross`] scans it).
     #[inline(always)]
@@ -575,5 +574,4 @@ impl<const D: usize> MdEngine<D> {
         next[axis] = if dir > 0 { (c + 1) % self.grid.n } else { (c + self.grid.n - 1) % self.grid.n } as u32;
         (next, (axis, dir))
     }
-
 }
