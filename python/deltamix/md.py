@@ -233,12 +233,12 @@ class Simulation:
     cells_per_particle : float, optional
         Upper bound on cells per particle of the cell grid (cells are at least σ_max wide);
         None chooses max(0.5, 20φ) in 2D and clamp(4 + 200φ, 1, 8) in 3D (the fastest measured).
-
-    Parameters left at None take the engine's defaults, ``deltamix._core.md_defaults()``.
     neighbour_shell : float, optional
         Collisions predicted from neighbour lists with this shell (units of σ_max; > 0), or
         from the cells with cell-crossing events (0). None chooses: lists with shell 0.5 for
         spheres at φ ≥ 0.32, cells otherwise (the fastest measured).
+
+    Parameters left at None take the engine's defaults, ``deltamix._core.md_defaults()``.
     """
 
     def __init__(
