@@ -260,7 +260,12 @@ impl SavedState {
             None => NeighbourLists::none(),
             Some(saved) => restore_lists::<D>(saved, n, &sigma)?,
         };
-        check(self.pair_collisions.len() == s * s, "pair collision counts' size")?;
+        // Counters far from wrapping, and the pair counts adding up to the collisions.
+        const COUNT_LIMIT: u64 = 1 << 62;
+        check(self.events < COUNT_LIMIT && self.collisions <= self.events, "event counters")?;
+        check(p.counter.iter().all(|&c| c < COUNT_LIMIT), "collision counters")?;
+        let pair_total = self.pair_collisions.iter().try_fold(0u64, |sum, &c| sum.checked_add(c));
+        check(self.pair_collisions.len() == s * s && pair_total == Some(self.collisions), "pair collision counts")?;
         check_measurements(&self.measurements, s)?;
 
         let sigma2 = sigma.iter().map(|x| x * x).collect();
@@ -346,7 +351,8 @@ fn check_measurements(m: &Measurements, s: usize) -> Result<()> {
     let h = &m.histograms;
     let types = s * (s + 1) / 2;
     check(h.types == types, "histogram pair types")?;
-    check(h.bins >= 1 && h.range.is_finite() && h.range > 0.0 && h.stride >= 1, "histogram bins, range or stride")?;
+    check(h.bins >= 1 && h.range.is_finite() && h.range > 0.0, "histogram bins or range")?;
+    check(h.stride.is_power_of_two() && h.stride < 1 << 62 && h.samples < 1 << 62, "histogram stride")?;
     let size = types.checked_mul(h.bins).ok_or_else(|| bad("histogram size"))?;
     check(h.all.len() == size && h.approaching.len() == size, "histogram size")?;
     let series = &m.series;
