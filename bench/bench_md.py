@@ -28,7 +28,7 @@ import time
 
 from deltamix import System
 from deltamix._core import MdSimulation
-from deltamix.md import _default_temperature
+from deltamix.engines.md import _default_temperature
 
 # Collisions per particle melting a lattice start before timing: at φ = 0.45 spheres keep
 # crystalline order (collision frequency ~20% below the fluid's at N = 10⁶) for ~20.

@@ -97,7 +97,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))  # bench/ is not a pack
 from bench_md import MELT, measure  # noqa: E402  (bench_md.py's deltamix measurement, for --equilibrate none)
 from deltamix import System  # noqa: E402
 from deltamix._core import MdSimulation  # noqa: E402
-from deltamix.md import _default_temperature  # noqa: E402
+from deltamix.engines.md import _default_temperature  # noqa: E402
 
 DIM = 3
 SIZE_RANGE = (500, 4_000_000)

@@ -13,7 +13,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from bench_theory import grid, rate, ternary_grid  # noqa: E402
 
-from deltamix import sonine, theory  # noqa: E402
+from deltamix import theory  # noqa: E402
+from deltamix.theory import sonine  # noqa: E402
 
 
 def main():

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from deltamix import System
-from deltamix.sweep import DaskExecutor, ResultsStore, RunSpec, execute, run_sweep
+from deltamix.sweeps import DaskExecutor, ResultsStore, RunSpec, execute, run_sweep
 
 
 def specs(count):

@@ -6,7 +6,8 @@ import warnings
 import numpy as np
 import pytest
 
-from deltamix import sonine, theory
+from deltamix import theory
+from deltamix.theory import sonine
 
 from test_theory import random_system
 

@@ -1,6 +1,6 @@
 """DSMC (deltamix.dsmc) against exact limits, conservation laws, the Maxwellian theory where it is
 exact, and the paper's DSMC numbers (Brito, Soto & Garzó, Sec. IV A). Tolerances come from the
-runs' own error bars (deltamix.analysis); long runs are marked ``validation``."""
+runs' own error bars (deltamix.engines.statistics); long runs are marked ``validation``."""
 
 import json
 import math

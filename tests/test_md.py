@@ -2,7 +2,7 @@
 state, the paper's dense observations, checkpoints, snapshots and the CLI.
 
 Tolerances are multiples of each run's own standard error (time correlation included, from
-deltamix.analysis); the long validations are marked and run with --run-validation.
+deltamix.engines.statistics); the long validations are marked and run with --run-validation.
 """
 
 import json

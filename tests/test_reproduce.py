@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from deltamix import theory
-from deltamix.reproduce import CSV_COLUMNS, FIGURES, Preset, case_two, reproduce, simulation_points
+from deltamix.paper.cases import case_two
+from deltamix.paper.figures import CSV_COLUMNS, FIGURES
+from deltamix.paper.reproduce import Preset, reproduce, simulation_points
 
 TINY = Preset("tiny", (0.6,), (1.0, 5.0), 3_000, 150, 400, 150, 400, 100)
 
@@ -108,6 +110,6 @@ def test_cli_ctrl_c_keeps_the_stored_runs_and_says_how_to_resume(tmp_path):
     last = [line for line in stderr.replace("\r", "\n").splitlines() if line.strip()][-1]
     assert last.startswith("deltamix reproduce: interrupted after "), stderr
     assert last.endswith("the same command resumes from the stored runs"), stderr
-    from deltamix.store import ResultsStore
+    from deltamix.sweeps import ResultsStore
 
     assert len(list(ResultsStore(out / "runs").keys())) >= 1, "the runs done before the Ctrl-C were not kept"

@@ -1,4 +1,4 @@
-"""The first Sonine approximation (deltamix.sonine) against exact limits, the known inelastic
+"""The first Sonine approximation (deltamix.theory.sonine) against exact limits, the known inelastic
 hard-sphere results, and a Monte Carlo quadrature of the collision rule of crates/core with
 Sonine-corrected distributions."""
 
@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from deltamix import System, _core, sonine, theory
-from deltamix.reproduce import case_one, case_three, case_two
+from deltamix import System, _core, theory
+from deltamix.paper.cases import case_one, case_three, case_two
+from deltamix.theory import sonine
 
 from sonine_helpers import check_sweep, random_systems
 from test_theory import random_system

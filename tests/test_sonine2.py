@@ -1,4 +1,4 @@
-"""The second Sonine approximation (deltamix.sonine, order=2: a2 and a3) against exact limits, the
+"""The second Sonine approximation (deltamix.theory.sonine, order=2: a2 and a3) against exact limits, the
 first Sonine approximation it extends, the symmetry of the linearised elastic collision operator,
 and a Monte Carlo quadrature of the collision rule of crates/core with Sonine-corrected
 distributions."""
@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 from scipy import integrate, optimize
 
-from deltamix import System, _core, _sonine_pairs, sonine, theory
-from deltamix.reproduce import case_one, case_three, case_two
+from deltamix import System, _core, theory
+from deltamix.paper.cases import case_one, case_three, case_two
+from deltamix.theory import _sonine_pairs, sonine
 
 from sonine_helpers import check_sweep, random_systems, steady_state_residual
 from test_sonine import solid_angle

@@ -19,9 +19,8 @@ import pytest
 
 import deltamix
 from deltamix import System, theory
-from deltamix.results import SimulationResult, TimeSeries
-from deltamix.store import parquet_available
-from deltamix.sweep import (
+from deltamix.engines.results import SimulationResult, TimeSeries
+from deltamix.sweeps import (
     DaskExecutor,
     LocalProcessExecutor,
     ResultsStore,
@@ -33,6 +32,7 @@ from deltamix.sweep import (
     executor_for,
     executor_options,
     executor_from_arguments,
+    parquet_available,
     read_csv,
     run_sweep,
     slurm_cluster,
@@ -47,8 +47,8 @@ def _importable(name):
     return True
 
 
-HAVE_DSMC = _importable("deltamix.dsmc")
-HAVE_MD = _importable("deltamix.md")
+HAVE_DSMC = _importable("deltamix.engines.dsmc")
+HAVE_MD = _importable("deltamix.engines.md")
 needs_simulation = pytest.mark.skipif(not (HAVE_DSMC or HAVE_MD),
                                       reason="needs deltamix.dsmc or deltamix.md: real runs of seconds to kill a worker in")
 
@@ -93,7 +93,7 @@ def test_spec_key_is_stable_across_processes_and_pickles():
 
     spec = RunSpec(case_one(), "theory")
     assert pickle.loads(pickle.dumps(spec)) == spec
-    code = ("from deltamix.sweep import RunSpec; from deltamix import System;"
+    code = ("from deltamix.sweeps import RunSpec; from deltamix import System;"
             "print(RunSpec(System([0.5, 1.0], [2.0, 1.0], [0.5, 0.5], alpha=0.7, delta=1.0), 'theory').key())")
     other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                            env={**os.environ, "PYTHONHASHSEED": "12345"})
@@ -177,7 +177,7 @@ def test_a_crashed_writer_leaves_a_temporary_directory_that_is_ignored_and_clean
     store = ResultsStore(tmp_path / "store")
     spec = theory_specs([0.7])[0]
     # A writer that dies mid-run: a real process that opens the run and is killed before commit.
-    code = (f"import os, signal; from deltamix.sweep import ResultsStore, RunSpec; import json;"
+    code = (f"import os, signal; from deltamix.sweeps import ResultsStore, RunSpec; import json;"
             f"store = ResultsStore({str(store.path)!r}); spec = RunSpec.from_dict(json.loads({spec.canonical_json()!r}));"
             f"context = store.writing(spec); pending = context.__enter__(); (pending.path / 'series.json').write_text('[1, 2');"
             f"os.kill(os.getpid(), signal.SIGKILL)")

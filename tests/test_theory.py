@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from deltamix import System, _core, theory
-from deltamix.reproduce import case_one, case_three, case_two
+from deltamix.paper.cases import case_one, case_three, case_two
+from deltamix.theory import maxwellian
 
 
 def eq_3_4_T_star(alpha, chi_free_delta_count):
@@ -184,7 +185,7 @@ def test_closed_form_agrees_with_monte_carlo_of_the_collision_rule(seed):
     assert np.all(np.abs(estimate - exact) < 4 * error), (estimate, exact, error)
     # The check has teeth: its error is below 2% of the size of each species' dissipative and
     # injection terms, so a 10% mistake in any one of them would fail it.
-    a, b, c = theory._Batch.of([system]).coefficients(gamma[None, :])
+    a, b, c = maxwellian._Batch.of([system]).coefficients(gamma[None, :])
     t = 1.0 / math.sqrt(T_star)
     assert np.all(error < 0.02 * (np.abs(a) + np.abs(b * t) + np.abs(c * t * t))[0])
 
@@ -229,9 +230,9 @@ def test_fallback_solver_finds_the_same_steady_state(species):
     rng = np.random.default_rng(11 + species)
     for _ in range(5):
         system = random_system(rng, species=species)
-        batch = theory._Batch.of([system])
-        logs, norm = theory._solve_one_robust(system, batch)
-        fallback = theory._result(system, batch, logs, norm[0])
+        batch = maxwellian._Batch.of([system])
+        logs, norm = maxwellian._solve_one_robust(system, batch)
+        fallback = maxwellian._result(system, batch, logs, norm[0])
         newton = theory.steady_state(system)
         assert fallback.converged
         assert fallback.T_star == pytest.approx(newton.T_star, rel=1e-9)

@@ -7,7 +7,7 @@ the Δ-model rule (eqs. 1.1–1.2) at every contact. This module drives it:
 * :class:`Simulation` — the stateful object: ``run(collisions=..)`` / ``run(time=..)``,
   ``positions``, ``velocities``, ``species``, ``snapshot(file.gsd)``, ``save_checkpoint`` /
   ``Simulation.load_checkpoint``, ``result()``;
-* :func:`run` — one call from a system to a :class:`~deltamix.results.SimulationResult`.
+* :func:`run` — one call from a system to a :class:`~deltamix.engines.results.SimulationResult`.
 
 Conventions. "Collisions per particle" ``C`` means every particle takes part in ``C``
 collisions on average: ``C·N/2`` pair collisions in all. Time is in the system's unit
@@ -23,29 +23,26 @@ pair, the compressibility factor ``Z = P/(nT)`` from the collisional virial over
 window, and ``S(k_min)``; pair correlations ``g_ij(r)`` for all pairs and for approaching pairs
 (``(r_1−r_2)·(v_1−v_2) < 0``), normalised by the ideal-gas pair count so that they tend to 1 at
 large ``r`` (the approaching ones by half of it, since half of uncorrelated pairs approach).
-Steady-state averages and their errors come from :mod:`deltamix.analysis`, via
-:class:`~deltamix.results.SimulationResult`, exactly as for DSMC.
+Steady-state averages and their errors come from :mod:`deltamix.engines.statistics`, via
+:class:`~deltamix.engines.results.SimulationResult`, exactly as for DSMC.
 """
 
 from __future__ import annotations
 
 import json
 import math
-import os
 import struct
-import sys
-import tempfile
 import time as _time
 from pathlib import Path
 from typing import Callable, Dict, Optional, Union
 
 import numpy as np
 
-from . import __version__
-from ._core import MdSimulation
-from .progress import CollisionProgress
+from .. import __version__
+from .._core import MdSimulation
+from .._files import write_atomically as _atomic_write  # temporary file, fsync, rename
+from ..system import System
 from .results import SimulationResult, TimeSeries
-from .system import System
 
 __all__ = [
     "Simulation",
@@ -55,7 +52,6 @@ __all__ = [
     "contact_values",
     "HOMOGENEITY_THRESHOLD",
     "CheckpointError",
-    "add_command",
 ]
 
 #: A state is flagged inhomogeneous when the steady-state average of S(k_min) (total or of any
@@ -174,37 +170,11 @@ def _default_temperature(system: System) -> float:
         return 1.0
     unit = 0.5 * system.mean_mass * system.delta_scale**2
     try:
-        from . import theory
+        from .. import theory
 
         return float(theory.steady_state(system).T_star) * unit
     except Exception:  # no steady state (e.g. α = 1 with Δ > 0 heats forever): start at the Δ scale
         return unit
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    """Writes ``data`` to a temporary file beside ``path``, syncs it and renames it over ``path``:
-    a crash leaves either the old file or the new one, never a partial one."""
-    path = Path(path)
-    directory = path.resolve().parent
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
-    try:
-        with os.fdopen(handle, "wb") as file:
-            file.write(data)
-            file.flush()
-            os.fsync(file.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-        raise
-    try:
-        directory_handle = os.open(directory, os.O_RDONLY)
-    except OSError:  # pragma: no cover - platforms without directory handles
-        return
-    try:
-        os.fsync(directory_handle)
-    finally:
-        os.close(directory_handle)
 
 
 class Simulation:
@@ -639,100 +609,3 @@ def run(
     if snapshots is not None:
         result.extra["snapshots_file"] = str(snapshots)
     return result
-
-
-# -- command line ----------------------------------------------------------------------------------
-
-
-def add_command(commands) -> None:
-    """Adds ``deltamix md SYSTEM.toml --particles N --collisions-per-particle C [--seed S] [--json]
-    [--snapshots FILE.gsd [--snapshot-every C]] [--checkpoint FILE] [--resume FILE] [--gij FILE.csv]``
-    to the CLI's subparsers."""
-    from .cli import add_run_arguments, positive_float
-
-    parser = commands.add_parser("md", help="event-driven molecular dynamics (hard disks/spheres)")
-    add_run_arguments(parser)
-    parser.add_argument("--snapshots", metavar="FILE.gsd", help="GSD trajectory (OVITO reads it)")
-    parser.add_argument("--snapshot-every", metavar="C", type=positive_float(),
-                        help="a frame every C collisions per particle (default: first and last)")
-    parser.add_argument("--checkpoint", metavar="FILE", help="write the complete state at the end and on Ctrl-C")
-    parser.add_argument("--resume", metavar="FILE", help="continue this checkpoint for C more collisions per particle")
-    parser.add_argument("--gij", metavar="FILE.csv", help="write g_ij(r) (all and approaching pairs) over the averaged window")
-    parser.set_defaults(handler=command_md)
-
-
-def _table(result: SimulationResult) -> str:
-    averages = result.averages()
-    system = result.system
-    extra = result.extra
-
-    def value(name: str, index=None) -> str:
-        mean, error = averages.get(name), averages.get(f"{name}_err")
-        if index is not None and mean is not None:
-            mean, error = mean[index], error[index]
-        if mean is None:
-            return "null"
-        return f"{mean:.6g} ± {error:.2g}" if error is not None else f"{mean:.6g}"
-
-    lines = [
-        f"deltamix {__version__} — event-driven MD (d = {system.dim}, s = {system.species}, φ = {system.phi:g}, "
-        f"N = {result.parameters['particles']}, seed = {result.seed})"
-        + ("  [interrupted]" if result.interrupted else ""),
-        f"  collisions    = {result.collisions} ({result.parameters['collisions_per_particle']:.6g} per particle), "
-        f"time = {result.parameters['time']:.6g}, wall = {result.wall_seconds:.3g} s",
-        f"  averaged from t = {result.averaged_from_time:.6g} (sample {result.start} of {len(result.series)})",
-        f"  T*            = {value('T_star')}",
-    ]
-    if system.species == 2:
-        lines.append(f"  T_1/T_2       = {value('T_ratio')}")
-    lines.append(f"  Z = P/(nT)    = {value('compressibility_factor')}")
-    for i in range(system.species):
-        lines.append(f"  species {i + 1}: gamma = {value('gamma', i)}, kurtosis = {value('kurtosis', i)}")
-    chi = extra.get("chi_measured", {})
-    lines.append("  chi_ij (Enskog | approaching-pair contact | collision frequency):")
-    for i in range(system.species):
-        for j in range(i, system.species):
-            contact = chi.get("approaching")
-            frequency = chi.get("frequency")
-            cells = [f"{system.chi[i][j]:.4f}",
-                     "n/a" if contact is None or contact[i][j] is None else f"{contact[i][j]:.4f}",
-                     "n/a" if frequency is None else f"{frequency[i][j]:.4f}"]
-            lines.append(f"    {i + 1}{j + 1}: " + " | ".join(cells))
-    homogeneous = extra.get("homogeneous")
-    lines.append(f"  homogeneous   = {homogeneous} (max S(k_min) = {extra.get('structure_factor_kmin_max', float('nan')):.3g})")
-    for key in ("gij_file", "checkpoint_file", "snapshots_file"):
-        if key in extra:
-            lines.append(f"  {key.replace('_', ' ')}: {extra[key]}")
-    return "\n".join(lines)
-
-
-def command_md(args) -> int:
-    from .cli import UsageError, load_system, run_simulation
-
-    system = load_system(args.system)
-    if system.phi <= 0:
-        raise UsageError(f"{args.system}: phi: MD needs a solid fraction > 0 (the box size follows from it), got {system.phi!r}")
-    if args.snapshot_every is not None and args.snapshots is None:
-        raise UsageError("--snapshot-every: needs --snapshots FILE.gsd")
-    if args.resume is not None and not Path(args.resume).is_file():
-        raise UsageError(f"--resume: no such file: {args.resume}")
-    for option, path in (("--checkpoint", args.checkpoint), ("--snapshots", args.snapshots), ("--gij", args.gij)):
-        if path is not None and not Path(path).resolve().parent.is_dir():
-            raise UsageError(f"{option}: directory does not exist: {Path(path).resolve().parent}")
-
-    def simulate() -> SimulationResult:
-        progress = CollisionProgress("md")
-        try:
-            return run(
-                system, args.particles, args.collisions_per_particle, args.seed,
-                snapshots=args.snapshots, snapshot_every=args.snapshot_every, checkpoint=args.checkpoint,
-                resume=args.resume, gij=args.gij, progress=progress,
-            )
-        finally:
-            progress.close()
-
-    def interruption(result: SimulationResult) -> str:
-        where = f"; checkpoint written to {args.checkpoint}" if args.checkpoint else " (no --checkpoint: state not saved)"
-        return f" ({result.parameters['collisions_per_particle']:.6g} per particle){where}"
-
-    return run_simulation(args, simulate, _table, interruption)

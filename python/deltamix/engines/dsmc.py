@@ -2,8 +2,8 @@
 
 The engine is ``deltamix._core.Dsmc`` (Rust, crates/core/src/dsmc.rs); this module sets it up
 from a :class:`~deltamix.system.System`, drives it, and returns a
-:class:`~deltamix.results.SimulationResult` whose averages and error bars come from
-:mod:`deltamix.analysis`.
+:class:`~deltamix.engines.results.SimulationResult` whose averages and error bars come from
+:mod:`deltamix.engines.statistics`.
 
 **What is simulated.** ``N`` particles (``N_i = round(x_i N)`` of species ``i``) of a spatially
 homogeneous gas of number density ``n``. A particle of species ``i`` collides with those of
@@ -44,11 +44,11 @@ from typing import Optional, Sequence
 import numpy as np
 from scipy import special
 
-from . import __version__, theory
-from ._core import Dsmc as _Engine
+from .. import __version__, theory
+from .._core import Dsmc as _Engine
+from ..system import System
 from .progress import CollisionProgress
 from .results import SimulationResult, TimeSeries
-from .system import System
 
 __all__ = [
     "run",
@@ -56,7 +56,6 @@ __all__ = [
     "velocity_distribution",
     "default_initial_temperatures",
     "mean_collision_frequency",
-    "add_command",
 ]
 
 #: Speed histograms: bins of c = |v|/v_th,i on [0, HISTOGRAM_MAX_SPEED).
@@ -116,7 +115,7 @@ def run(
     *,
     histogram_from: float = 0.5,
 ) -> SimulationResult:
-    """Runs a DSMC simulation and returns its :class:`~deltamix.results.SimulationResult`.
+    """Runs a DSMC simulation and returns its :class:`~deltamix.engines.results.SimulationResult`.
 
     Parameters
     ----------
@@ -313,54 +312,4 @@ def velocity_distribution(result: SimulationResult, species: int) -> VelocityDis
         overflow=int(histograms["overflow"][species]),
         samples=int(histograms["samples"]),
         particles=int(result.extra["species_counts"][species]),
-    )
-
-
-# -- command line ----------------------------------------------------------------------------------
-
-
-def add_command(commands) -> None:
-    """Adds ``deltamix dsmc SYSTEM.toml --particles N --collisions-per-particle C [--seed S]
-    [--json]`` to the CLI's subparsers."""
-    from .cli import add_run_arguments
-
-    parser = commands.add_parser("dsmc", help="DSMC of the homogeneous Enskog equation (steady T*, γ_i, κ_i)")
-    add_run_arguments(parser)
-    parser.set_defaults(handler=command_dsmc)
-
-
-def _table(result: SimulationResult) -> str:
-    averages = result.averages()
-    system = result.system
-    state = "interrupted" if result.interrupted else "done"
-    lines = [f"deltamix {__version__} — DSMC, {result.parameters['particles']} particles, "
-             f"{result.collisions} collisions ({state}) in {result.wall_seconds:.1f} s, seed {result.seed} "
-             f"(d = {system.dim}, s = {system.species}, φ = {system.phi:g})",
-             f"  averaged from t = {result.averaged_from_time:.6g} (sample {result.start} of {len(result.series)})"]
-    if averages["T_star"] is not None:
-        lines.append(f"  T*        = {averages['T_star']:.6g} ± {averages['T_star_err']:.2g}")
-        alpha = system.alpha
-        if np.all(alpha == alpha.flat[0]) and alpha.flat[0] < 1:
-            factor = (1 - alpha.flat[0]) ** 2
-            lines.append(f"  (1−α)² T* = {factor * averages['T_star']:.6g} ± {factor * averages['T_star_err']:.2g}")
-    if averages["T_ratio"] is not None:
-        lines.append(f"  T_1/T_2   = {averages['T_ratio']:.6g} ± {averages['T_ratio_err']:.2g}")
-    lines.append("")
-    lines.append("  species   gamma_i                 kurtosis_i")
-    for i in range(system.species):
-        lines.append(f"  {i + 1:7d}   {averages['gamma'][i]:.6f} ± {averages['gamma_err'][i]:.1e}   "
-                     f"{averages['kurtosis'][i]:+.5f} ± {averages['kurtosis_err'][i]:.1e}")
-    return "\n".join(lines)
-
-
-def command_dsmc(args) -> int:
-    from .cli import load_system, run_simulation
-
-    system = load_system(args.system)
-    return run_simulation(
-        args,
-        lambda: run(system, args.particles, args.collisions_per_particle, seed=args.seed,
-                    progress=sys.stderr.isatty()),
-        _table,
-        lambda result: "; the averages above cover what was done",
     )

@@ -42,7 +42,7 @@ by a damped Newton iteration from the Maxwellian steady state (batched over many
 The second Sonine approximation (``order=2``, ``approximation="sonine2"``; docs/sonine.md §8)
 adds ``a3_i S3(θ_i c²)`` to every species (S3 = L_3^{(d/2−1)}, which leaves ⟨c⁴⟩ and so the
 kurtosis a2 unchanged) and the sixth-moment rates ``η*_i`` to the equations (3s of them), still
-linear in (a2, a3); its pair polynomials are generated into :mod:`deltamix._sonine_pairs` by
+linear in (a2, a3); its pair polynomials are generated into :mod:`deltamix.theory._sonine_pairs` by
 docs/sonine_derivation.py.
 """
 
@@ -56,8 +56,9 @@ from typing import List, Sequence
 
 import numpy as np
 
-from . import _sonine_pairs, theory
-from .system import System
+from ..system import System
+from . import _sonine_pairs, maxwellian
+from .state import NoSteadyStateError, SteadyState
 
 __all__ = [
     "SonineValidityWarning",
@@ -80,7 +81,7 @@ __all__ = [
 ]
 
 #: Largest |ζ*_i| or |ξ*_i| accepted as a steady state (the Maxwellian theory's bar).
-RESIDUAL_TOLERANCE = theory.RESIDUAL_TOLERANCE
+RESIDUAL_TOLERANCE = maxwellian.RESIDUAL_TOLERANCE
 
 _ROOT_PI = math.sqrt(math.pi)
 
@@ -144,14 +145,14 @@ class _Pairs:
     """Per-mixture constants of N mixtures with the same s and d, stacked on a leading axis."""
 
     dim: int
-    batch: "theory._Batch"  # masses, fractions, m̄, K_ij, μ_ji, α_ij, Δ_ij/Δ — the Maxwellian theory's own
+    batch: "maxwellian._Batch"  # masses, fractions, m̄, K_ij, μ_ji, α_ij, Δ_ij/Δ — the Maxwellian theory's own
     prefactor: float  # C_d = π^{(d−1)/2}/Γ(d/2)
     order: int = 1  # 1: first Sonine (a2), 2: second Sonine (a2, a3)
 
     @classmethod
     def of(cls, systems: Sequence[System], order: int = 1) -> "_Pairs":
         dim = systems[0].dim
-        return cls(dim, theory._Batch.of(systems), math.pi ** ((dim - 1) / 2.0) / math.gamma(dim / 2.0), order)
+        return cls(dim, maxwellian._Batch.of(systems), math.pi ** ((dim - 1) / 2.0) / math.gamma(dim / 2.0), order)
 
     def _pair_geometry(self, gamma: np.ndarray, delta_star: np.ndarray):
         batch = self.batch
@@ -167,7 +168,7 @@ class _Pairs:
         ``a = (a2_1 … a2_s, a3_1 … a3_s)``: ``ζ* = z0 + Z a``, ``ξ* = x0 + X a``, ``η* = y0 + Y a``.
 
         Shapes: z0, x0, y0 (N, s); Z, X, Y (N, s, 2s). The pair polynomials are the generated ones
-        of :mod:`deltamix._sonine_pairs` (docs/sonine_derivation.py)."""
+        of :mod:`deltamix.theory._sonine_pairs` (docs/sonine_derivation.py)."""
         batch, d = self.batch, self.dim
         p_i, w, root_w, r, kick, eps = self._pair_geometry(gamma, delta_star)
         values = dict(zip(_sonine_pairs.NAMES, _sonine_pairs.pair_polynomials(float(d), r, kick, eps)))
@@ -339,7 +340,7 @@ def _positive_in_thermal_range(dim: int, a2: np.ndarray, a3: np.ndarray) -> bool
 
 def _take(pairs: _Pairs, rows: np.ndarray) -> _Pairs:
     batch = pairs.batch
-    return _Pairs(pairs.dim, theory._Batch(
+    return _Pairs(pairs.dim, maxwellian._Batch(
         batch.dim, batch.masses[rows], batch.fractions[rows], batch.mean_mass[rows], batch.weight[rows],
         batch.mu_ji[rows], batch.alpha[rows], batch.delta_unit[rows],
     ), pairs.prefactor, pairs.order)
@@ -370,7 +371,7 @@ def _evaluate(pairs: _Pairs, unknowns: np.ndarray, coupling: np.ndarray):
     = a2 or (N, 2s) = (a2, a3). In ζ*_i they are scaled by ``coupling`` (N,): 1 is the Sonine
     theory, 0 the Maxwellian one (eq. 3.3), in between the continuation path."""
     free = unknowns.shape[1] - 1
-    gamma = theory._gamma_from_logs(pairs.batch.fractions, unknowns[:, :free])
+    gamma = maxwellian._gamma_from_logs(pairs.batch.fractions, unknowns[:, :free])
     t = np.exp(unknowns[:, free])
     z0, Z, h0, H = pairs.linear_forms(gamma, pairs.delta_star(t))
     a = _solve_linear(H, -h0)
@@ -430,7 +431,7 @@ def _newton(pairs: _Pairs, unknowns: np.ndarray, coupling: np.ndarray, iteration
 
 def _start(systems: Sequence[System]) -> np.ndarray:
     """The Maxwellian steady states (eq. 3.3) as (N, s) unknowns: the continuation's start."""
-    states = theory.steady_states(systems)
+    states = maxwellian.steady_states(systems)
     gamma = np.array([state.gamma for state in states])
     logs = np.log(gamma[:, :-1]) - np.log(gamma[:, -1:])
     t = np.array([1.0 / math.sqrt(state.T_star) for state in states])
@@ -502,12 +503,12 @@ def steady_states(systems: Sequence[System], *, strict: bool = True, order: int 
 
     The steady state is followed continuously from the Maxwellian one (eq. 3.3) by raising the
     coupling of the Sonine coefficients into ζ*_i from 0 to 1, so the root returned is the one
-    connected to the paper's theory. Each result is a :class:`deltamix.theory.SteadyState` with
+    connected to the paper's theory. Each result is a :class:`~deltamix.theory.SteadyState` with
     ``approximation = "sonine"`` (or ``"sonine2"``), ``kurtosis`` = the a2_i (and ``a3`` the a3_i at
     order 2), ``residual`` = max over i of |ζ*_i|, |ξ*_i| (and |η*_i|), recomputed from
     :func:`moment_rates` (:func:`second_order_rates`) (< 1e-10).
 
-    Raises :class:`deltamix.theory.NoSteadyStateError` when the mixture has no steady state at
+    Raises :class:`~deltamix.theory.NoSteadyStateError` when the mixture has no steady state at
     all (every Δ_ij = 0: cools forever; every α_ij = 1: heats forever), or when the Sonine branch
     is lost before coupling 1 (strongly non-Gaussian mixtures, where the Maxwellian state already
     implies |a2| of order 1). With ``strict=False`` nothing is raised: such entries of the list
@@ -522,11 +523,11 @@ def steady_states(systems: Sequence[System], *, strict: bool = True, order: int 
     outside: List[System] = []
     groups: dict = {}
     for index, system in enumerate(systems):
-        reason = theory.why_no_steady_state(system)
+        reason = maxwellian.why_no_steady_state(system)
         if reason is not None:
             if strict:
-                raise theory.NoSteadyStateError(reason)
-            results[index] = theory.NoSteadyStateError(reason)
+                raise NoSteadyStateError(reason)
+            results[index] = NoSteadyStateError(reason)
             continue
         groups.setdefault((system.species, system.dim), []).append(index)
     for indices in groups.values():
@@ -536,7 +537,7 @@ def steady_states(systems: Sequence[System], *, strict: bool = True, order: int 
         unknowns, reached, _ = _continue(pairs, start)
         free = unknowns.shape[1] - 1
         s = free + 1
-        gamma = theory._gamma_from_logs(pairs.batch.fractions, unknowns[:, :free])
+        gamma = maxwellian._gamma_from_logs(pairs.batch.fractions, unknowns[:, :free])
         t = np.exp(unknowns[:, free])
         _, coefficients = _evaluate(pairs, unknowns, np.ones(len(members)))
         for k, system in enumerate(members):
@@ -551,14 +552,14 @@ def steady_states(systems: Sequence[System], *, strict: bool = True, order: int 
                     rates = second_order_rates(system, gamma[k], T_star, a2, a3)
                 residual = float(max(np.max(np.abs(rate)) for rate in rates))
             if not residual < RESIDUAL_TOLERANCE:
-                maxwellian = _evaluate(_take(pairs, np.array([k])), start[k:k + 1], np.zeros(1))[1][0]
-                error = theory.NoSteadyStateError(
-                    _no_sonine_state(system, maxwellian[:s], float(reached[k]), order))
+                at_maxwellian = _evaluate(_take(pairs, np.array([k])), start[k:k + 1], np.zeros(1))[1][0]
+                error = NoSteadyStateError(
+                    _no_sonine_state(system, at_maxwellian[:s], float(reached[k]), order))
                 if strict:
                     raise error
                 results[indices[k]] = error
                 continue
-            results[indices[k]] = theory.SteadyState(
+            results[indices[k]] = SteadyState(
                 system, T_star, gamma[k].copy(), residual, True, approximation=APPROXIMATION_NAMES[order],
                 kurtosis=a2.copy(), a3=None if a3 is None else a3.copy(),
             )
@@ -584,7 +585,7 @@ def steady_states(systems: Sequence[System], *, strict: bool = True, order: int 
     return results
 
 
-def steady_state(system: System, order: int = 1) -> "theory.SteadyState":
+def steady_state(system: System, order: int = 1) -> "SteadyState":
     """The Sonine steady state of one mixture: ζ*_i = ξ*_i = 0 (and η*_i = 0 at ``order=2``) for
     every species (see :func:`steady_states` for the result and the errors)."""
     return steady_states([system], order=order)[0]

@@ -14,8 +14,8 @@ from typing import Any, Dict, Optional
 
 import numpy as np
 
-from .analysis import SteadyStateEstimate, detect_steady_state, steady_state_average
-from .system import System
+from ..system import System
+from .statistics import SteadyStateEstimate, detect_steady_state, steady_state_average
 
 __all__ = ["SimulationResult", "TimeSeries"]
 
@@ -75,7 +75,7 @@ class SimulationResult:
     ``extra`` (method-specific scalars such as MD's ``chi_measured``).
 
     Steady-state averages are taken over ``series[start:]`` with ``start`` detected on the
-    total temperature (see :mod:`deltamix.analysis`) unless given; every average carries a
+    total temperature (see :mod:`deltamix.engines.statistics`) unless given; every average carries a
     standard error that accounts for time correlation.
     """
 

@@ -1,46 +1,29 @@
-"""The paper's figures (Brito, Soto & Garzó), numbered in the order they appear in the paper.
+"""The paper's figures (Brito, Soto & Garzó), numbered in the order they appear in the paper:
+their definitions (panels, curves, where the simulation symbols are), the theory lines as CSV
+rows, and the plotting (matplotlib, imported only when a figure is drawn).
 
-Case I (Figs. 1–3): species differ in mass and size, ``Δ_11 = Δ_22 = Δ_12``.
-Case II (Figs. 4–5): mechanically equivalent, ``Δ_11 = Δ_22``, ``Δ_12 = λ Δ_11``.
-Case III (Figs. 6–9): mechanically equivalent, ``Δ_22 = λ Δ_11``, ``Δ_12 = (Δ_11 + Δ_22)/2``.
-Fig. 10: dense Case III snapshot and pair correlations (MD only).
-
-All cases: common α, equimolar (x_1 = ½), d = 2, Δ_11 = 1 (the unit of velocity; T* does not
-depend on it). Each figure is written as PNG and PDF with its numbers in ``figureK.csv``.
+Figs. 1–3: Case I; Figs. 4–5: Case II; Figs. 6–9: Case III (:mod:`deltamix.paper.cases`).
+Fig. 10: dense Case III snapshot and pair correlations (MD only). Each figure is written as PNG
+and PDF with its numbers in ``figureK.csv``.
 """
 
 from __future__ import annotations
 
 import csv
 import math
-import sys
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Dict, List, Optional, Sequence
+from typing import Callable, Dict, List, Sequence
 
 import numpy as np
 
-from . import __version__, theory
-from .system import System
+from .. import theory
+from .._files import atomic_open
+from ..system import System
+from .cases import case_one, case_three, case_two
 
-__all__ = ["FIGURES", "Figure", "Panel", "Curve", "case_one", "case_two", "case_three", "theory_rows", "reproduce"]
-
-
-def case_one(mass_ratio: float, diameter_ratio: float, alpha: float, phi: float = 0.0) -> System:
-    """Case I: ``m_1/m_2``, ``σ_1/σ_2`` (species 2 has unit mass and diameter), all Δ_ij = 1."""
-    return System([mass_ratio, 1.0], [diameter_ratio, 1.0], [0.5, 0.5], dim=2, phi=phi, alpha=alpha, delta=1.0)
-
-
-def case_two(lam: float, alpha: float, phi: float = 0.0) -> System:
-    """Case II: ``Δ_11 = Δ_22 = 1``, ``Δ_12 = λ``."""
-    return System([1.0, 1.0], [1.0, 1.0], [0.5, 0.5], dim=2, phi=phi, alpha=alpha, delta=[[1.0, lam], [lam, 1.0]])
-
-
-def case_three(lam: float, alpha: float, phi: float = 0.0) -> System:
-    """Case III: ``Δ_11 = 1``, ``Δ_22 = λ``, ``Δ_12 = (1 + λ)/2``."""
-    cross = 0.5 * (1.0 + lam)
-    return System([1.0, 1.0], [1.0, 1.0], [0.5, 0.5], dim=2, phi=phi, alpha=alpha, delta=[[1.0, cross], [cross, lam]])
+__all__ = ["FIGURES", "THEORY_FIGURES", "CSV_COLUMNS", "Figure", "Panel", "Curve", "theory_rows", "write_csv",
+           "plot_figure", "plot_figure_ten", "figure_ten_rows", "plot_distributions"]
 
 
 @dataclass
@@ -181,13 +164,11 @@ def theory_rows(figure: Figure, approximation: str = "maxwellian") -> List[dict]
 
 
 def write_csv(path: Path, rows: Sequence[dict]) -> None:
-    temporary = path.with_suffix(".csv.tmp")
-    with temporary.open("w", newline="") as handle:
+    with atomic_open(path, "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=CSV_COLUMNS, lineterminator="\n")
         writer.writeheader()
         for row in rows:
             writer.writerow({k: ("" if row.get(k) is None else row.get(k, "")) for k in CSV_COLUMNS})
-    temporary.replace(path)
 
 
 def _save(fig, directory: Path, stem: str) -> List[Path]:
@@ -250,130 +231,6 @@ def plot_figure(figure: Figure, rows: Sequence[dict], directory: Path) -> List[P
     fig.suptitle(f"Fig. {figure.number}. {figure.caption}", fontsize=9)
     fig.tight_layout()
     return _save(fig, directory, f"figure{figure.number}")
-
-
-# -- simulations ------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Preset:
-    """How hard the reproduction works: where the symbols are and how long each run is.
-
-    Every run starts from Maxwellians at the theory's steady partial temperatures (so the
-    transient is short) and averages over its detected steady part.
-    """
-
-    name: str
-    alpha_points: tuple
-    mass_points: tuple
-    dsmc_particles: int
-    dsmc_collisions_per_particle: float
-    md_particles: int
-    md_collisions_per_particle: float
-    figure_ten_particles: int
-    figure_ten_collisions_per_particle: float
-    seed: int = 1
-
-
-QUICK = Preset("quick", tuple(ALPHA_POINTS), tuple(MASS_POINTS), 20_000, 500, 2_000, 500, 8_000, 1_000)
-FULL = Preset("full", tuple(ALPHA_POINTS), tuple(MASS_POINTS), 40_000, 1_000, 4_000, 1_000, 20_000, 2_000)
-PRESETS = {"quick": QUICK, "full": FULL}
-
-
-@dataclass(frozen=True)
-class SimulationPoint:
-    """One simulation symbol of a figure and the run that makes it."""
-
-    panel: int
-    curve: Curve
-    method: str
-    phi: float
-    x: float
-    spec: "object"  # deltamix.store.RunSpec
-
-
-def _initial_temperatures(system: System) -> List[float]:
-    """The theory's steady T_i, in the system's units: where the runs start (DSMC at these T_i,
-    MD at their mean), so that the transient is short."""
-    state = theory.steady_state(system)
-    unit = 0.5 * system.mean_mass * system.delta_scale**2
-    return [float(t * unit) for t in state.temperatures]
-
-
-def run_spec(system: System, method: str, preset: Preset, **options):
-    from .store import RunSpec
-
-    particles = preset.dsmc_particles if method == "dsmc" else preset.md_particles
-    collisions = preset.dsmc_collisions_per_particle if method == "dsmc" else preset.md_collisions_per_particle
-    parameters = {"particles": particles, "collisions_per_particle": collisions}
-    temperatures = _initial_temperatures(system)
-    if method == "dsmc":
-        parameters["initial_temperatures"] = temperatures
-    else:  # MD starts at one common temperature: the theory's T = Σ x_i T_i
-        parameters["temperature"] = float(np.dot(system.fractions, temperatures))
-    parameters.update(options)
-    return RunSpec(system, method, parameters, seed=preset.seed)
-
-
-def simulation_points(figure: Figure, preset: Preset) -> List[SimulationPoint]:
-    """The runs behind a figure's symbols: every curve × every (method, φ) it shows × the
-    preset's abscissae."""
-    points = []
-    for panel_index, panel in enumerate(figure.panels):
-        xs = preset.alpha_points if panel.x_name == "alpha" else preset.mass_points
-        for curve in panel.curves:
-            for method, phi in curve.simulations:
-                for x in xs:
-                    system = curve.build(float(x), phi)
-                    points.append(SimulationPoint(panel_index, curve, method, phi, float(x), run_spec(system, method, preset)))
-    return points
-
-
-def figure_ten_spec(preset: Preset):
-    """The dense Case III run of Fig. 10 (λ = 5, α = 0.7, φ = 0.2): a GSD snapshot and g_ij."""
-    system = case_three(5.0, 0.7, 0.2)
-    spec = run_spec(system, "md", preset, snapshots="snapshot.gsd", gij="gij.csv")
-    from .store import RunSpec
-
-    parameters = dict(spec.parameters, particles=preset.figure_ten_particles,
-                      collisions_per_particle=preset.figure_ten_collisions_per_particle)
-    return RunSpec(system, "md", parameters, seed=preset.seed)
-
-
-def _simulation_row(figure: Figure, point: SimulationPoint, result: dict) -> dict:
-    panel = figure.panels[point.panel]
-    row = _base_row(figure, point.panel, point.curve, panel.x_name, point.x, point.phi)
-    alpha = float(row["alpha"])
-    scale = (1.0 - alpha) ** 2
-    row.update(method=point.method, approximation="", T_star=result.get("T_star"), T_star_err=result.get("T_star_err"),
-               T_ratio=result.get("T_ratio"), T_ratio_err=result.get("T_ratio_err"),
-               particles=point.spec.parameters["particles"],
-               collisions_per_particle=point.spec.parameters["collisions_per_particle"], seed=point.spec.seed)
-    if result.get("T_star") is not None:
-        row.update(scaled_T=scale * result["T_star"], scaled_T_err=scale * (result.get("T_star_err") or 0.0))
-    for i in range(2):
-        row[f"kurtosis_{i + 1}"] = result["kurtosis"][i]
-        row[f"kurtosis_{i + 1}_err"] = result["kurtosis_err"][i]
-    return row
-
-
-def simulation_rows(figure: Figure, preset: Preset, store) -> List[dict]:
-    """CSV rows of the figure's symbols, read from the results store (runs not stored are left out)."""
-    rows = []
-    for point in simulation_points(figure, preset):
-        if store.has(point.spec):
-            row = _simulation_row(figure, point, store.load(point.spec))
-            # The theory at the very system simulated, for the report's deviations (not in the CSV).
-            system = point.spec.to_system()
-            state = theory.steady_state(system)
-            row["theory_scaled_T"], row["theory_T_ratio"] = state.scaled_temperature, state.T_ratio
-            for approximation in ("sonine", "sonine2"):
-                predicted = theory.steady_state(system, approximation=approximation)
-                row[f"{approximation}_scaled_T"] = predicted.scaled_temperature
-                row[f"{approximation}_T_ratio"] = predicted.T_ratio
-                row[f"{approximation}_kurtosis"] = [float(k) for k in predicted.kurtosis]
-            rows.append(row)
-    return rows
 
 
 # -- Fig. 10 -----------------------------------------------------------------------------------
@@ -444,23 +301,6 @@ def figure_ten_rows(run) -> List[dict]:
 
 # -- velocity distributions -------------------------------------------------------------------
 
-#: The DSMC points whose speed distributions are drawn: (figure, panel, mass ratio, α, title).
-DISTRIBUTION_POINTS = ((1, 1, 0.5, 0.4, r"Case I, $m_1/m_2=1/2$, $\sigma_1=2\sigma_2$, $\alpha=0.4$"),
-                       (2, 0, 10.0, 0.7, r"Case I, $m_1/m_2=10$, $\sigma_1=\sigma_2$, $\alpha=0.7$"))
-
-
-def distribution_specs(preset: Preset) -> List[tuple]:
-    """The stored DSMC runs behind :data:`DISTRIBUTION_POINTS` (those the preset runs)."""
-    found = []
-    for number, panel, ratio, alpha, title in DISTRIBUTION_POINTS:
-        for point in simulation_points(FIGURES[number], preset):
-            if (point.method == "dsmc" and point.panel == panel and abs(point.x - (alpha if number == 1 else ratio)) < 1e-12
-                    and abs(float(point.curve.parameters.get("alpha", alpha)) - alpha) < 1e-12
-                    and abs(float(point.curve.parameters.get("mass_ratio", ratio)) - ratio) < 1e-12):
-                found.append((point.spec, title))
-                break
-    return found
-
 
 def plot_distributions(runs: Sequence[tuple], directory: Path) -> List[Path]:
     """DSMC speed distributions φ_i(c), c = v/v_th,i, against the Maxwellian, the first-Sonine
@@ -473,7 +313,8 @@ def plot_distributions(runs: Sequence[tuple], directory: Path) -> List[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from . import dsmc, sonine
+    from ..engines import dsmc
+    from ..theory import sonine
 
     fig, axes = plt.subplots(2, len(runs), figsize=(4.8 * len(runs), 7.0), squeeze=False, sharex=True)
     for column, (run, title) in enumerate(runs):
@@ -514,108 +355,3 @@ def plot_distributions(runs: Sequence[tuple], directory: Path) -> List[Path]:
     fig.suptitle("DSMC velocity distributions against the Maxwellian, first- and second-Sonine forms", fontsize=9)
     fig.tight_layout()
     return _save(fig, directory, "distributions")
-
-
-# -- the whole reproduction ---------------------------------------------------------------------------------
-
-
-def reproduce(out: Path, figures: Sequence[int] = tuple(FIGURES), *, preset: Optional[Preset] = QUICK,
-              executor=None, workers: Optional[int] = None, approximations=("maxwellian", "sonine"),
-              log=sys.stderr) -> Dict[int, List[dict]]:
-    """Computes and draws the requested figures into ``out``: figureK.csv, .png, .pdf, and
-    ``report.md``. With a ``preset``, the simulations behind the symbols run first as one sweep
-    (stored in ``out/runs``; a rerun skips what is stored); ``preset=None`` draws theory only."""
-    from .store import ResultsStore
-    from .sweep import run_sweep
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    store = ResultsStore(out / "runs") if preset is not None else None
-    report = None
-    if preset is not None:
-        specs = [p.spec for number in figures if number in THEORY_FIGURES for p in simulation_points(FIGURES[number], preset)]
-        if 10 in figures:
-            specs.append(figure_ten_spec(preset))
-        report = run_sweep(specs, store, executor, progress=log, workers=workers)
-        for failure in report.failed:
-            print(f"failed: {failure}", file=log)
-    all_rows: Dict[int, List[dict]] = {}
-    for number in figures:
-        if number == 10:
-            if store is not None and store.has(figure_ten_spec(preset)):
-                run = store.load_run(figure_ten_spec(preset))
-                plot_figure_ten(run, out)
-                all_rows[10] = figure_ten_rows(run)
-                _write_figure_ten_csv(out / "figure10.csv", run)
-                print(f"figure 10 -> {out / 'figure10.png'}", file=log)
-            continue
-        figure = FIGURES[number]
-        rows: List[dict] = []
-        for approximation in approximations:
-            rows += theory_rows(figure, approximation)
-        if store is not None:
-            rows += simulation_rows(figure, preset, store)
-        write_csv(out / f"figure{number}.csv", rows)
-        plot_figure(figure, rows, out)
-        all_rows[number] = rows
-        print(f"figure {number}: {len(rows)} rows -> {out / f'figure{number}.png'}", file=log)
-    if store is not None and "sonine" in theory.APPROXIMATIONS:
-        runs = [(store.load_run(spec), title) for spec, title in distribution_specs(preset)
-                if any(n in figures for n in (1, 2)) and store.has(spec)]
-        if runs:
-            plot_distributions(runs, out)
-            print(f"distributions -> {out / 'distributions.png'}", file=log)
-    from .report import write_report
-
-    write_report(out, all_rows, preset=preset, store=store, sweep=report)
-    return all_rows
-
-
-def _write_figure_ten_csv(path: Path, run) -> None:
-    """figure10.csv: g_ij(r) of the run (all and approaching pairs), as the engine wrote it."""
-    import shutil
-
-    temporary = path.with_suffix(".csv.tmp")
-    shutil.copyfile(run.output("gij.csv"), temporary)
-    temporary.replace(path)
-
-
-def command_reproduce(args) -> int:
-    from .cli import UsageError
-    from .sweep import executor_from_arguments
-
-    figures = args.figure or list(FIGURES) + [10]
-    unknown = [k for k in figures if k not in FIGURES and k != 10]
-    if unknown:
-        raise UsageError(f"--figure: must be in 1..10, got {unknown[0]}")
-    preset = None if args.theory_only else PRESETS["full" if args.full else "quick"]
-    approximations = ("maxwellian",) if args.maxwellian_only else ("maxwellian", "sonine")
-    start = time.perf_counter()
-    executor = None
-    if preset is not None and (args.scheduler or args.slurm):
-        executor = executor_from_arguments(args)
-    try:
-        reproduce(Path(args.out), sorted(set(figures)), preset=preset, executor=executor,
-                  workers=args.workers, approximations=approximations)
-    finally:
-        if executor is not None:
-            executor.shutdown()
-    print(f"deltamix reproduce ({'theory only' if preset is None else preset.name}): {len(set(figures))} figure(s) "
-          f"in {time.perf_counter() - start:.1f} s -> {args.out}", file=sys.stderr)
-    return 0
-
-
-def add_command(commands) -> None:
-    from .sweep import add_executor_arguments
-
-    parser = commands.add_parser("reproduce", help="the paper's figures: CSV, PNG, PDF and a report")
-    size = parser.add_mutually_exclusive_group()
-    size.add_argument("--quick", action="store_true", help="fewer points, shorter runs (default; < 15 min on 2 cores)")
-    size.add_argument("--full", action="store_true", help="publication precision (relative error of T* < 0.5%% per point)")
-    size.add_argument("--theory-only", action="store_true", help="draw the theory lines only (seconds)")
-    parser.add_argument("--figure", type=int, action="append", metavar="K", help="only figure K (repeatable; 1..10)")
-    parser.add_argument("--out", default="results", help="output folder (default: results)")
-    parser.add_argument("--maxwellian-only", action="store_true",
-                        help="draw only the paper's Maxwellian theory lines (default: also the first-Sonine lines, dashed)")
-    add_executor_arguments(parser)
-    parser.set_defaults(handler=command_reproduce)

@@ -8,7 +8,11 @@ import platform
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
-from . import __version__, paper
+from .. import __version__
+from .._files import write_atomically
+from . import quoted as paper
+from .cases import case_three
+from .figures import FIGURES
 
 __all__ = ["write_report", "deviations"]
 
@@ -122,8 +126,6 @@ def _paper_section(all_rows: Dict[int, List[dict]], store) -> List[str]:
     at_04 = [d for d in deviations(fig1, "dsmc", "scaled_T") if abs(float(d["row"]["alpha"]) - 0.4) < 1e-12]
     ours = ", ".join(f"{_percent(d['deviation'])} (m1/m2={float(d['row']['mass_ratio']):g})" for d in at_04) or "not run"
     lines.append(f"| {_cell(paper.FIG1_DEVIATION.description)} | {paper.FIG1_DEVIATION.where} | < 4–5 % | {ours} | | |")
-    from .reproduce import case_three
-
     chi = case_three(5.0, 0.7, 0.2).chi[0, 0]
     lines.append(f"| {_cell(paper.CHI_ENSKOG_PHI_0_2.description)} | {paper.CHI_ENSKOG_PHI_0_2.where} | ≃ 1.43 | {chi:.4f} | | |")
     fig10 = all_rows.get(10)
@@ -146,8 +148,6 @@ def _paper_section(all_rows: Dict[int, List[dict]], store) -> List[str]:
 
 def write_report(out: Path, all_rows: Dict[int, List[dict]], *, preset=None, store=None, sweep=None) -> Path:
     """Writes ``out/report.md`` (atomically) and returns its path."""
-    from .reproduce import FIGURES
-
     lines = ["# deltamix: reproduction of Brito, Soto & Garzó", "",
              f"deltamix {__version__} on {platform.node()}; preset: {preset.name if preset else 'theory only'}.",
              ""]
@@ -169,8 +169,4 @@ def write_report(out: Path, all_rows: Dict[int, List[dict]], *, preset=None, sto
             lines.append("")
             continue
         lines += _figure_section(number, all_rows[number], [p.y_name for p in FIGURES[number].panels])
-    path = Path(out) / "report.md"
-    temporary = path.with_suffix(".md.tmp")
-    temporary.write_text("\n".join(lines) + "\n")
-    temporary.replace(path)
-    return path
+    return write_atomically(Path(out) / "report.md", "\n".join(lines) + "\n")

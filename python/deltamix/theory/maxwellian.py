@@ -20,38 +20,25 @@ with ``A = 4π^{(d−1)/2}/(dΓ(d/2))``, ``B = 4π^{d/2}/(dΓ(d/2))``, ``θ_i = 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import List, Optional, Sequence
 
 import numpy as np
-from scipy import integrate, optimize
 
-from .system import System, contact_values
+from ..system import System, contact_values
+from .state import NoSteadyStateError, SteadyState
 
 __all__ = [
-    "NoSteadyStateError",
-    "SteadyState",
     "cooling_rates",
     "cooling_rates_at",
     "steady_state",
     "steady_states",
     "why_no_steady_state",
-    "transient",
-    "Transient",
-    "APPROXIMATIONS",
+    "RESIDUAL_TOLERANCE",
 ]
-
-#: ``"maxwellian"``: eq. 3.3, the paper's theory. ``"sonine"``: the first Sonine approximation,
-#: which also predicts the kurtoses; ``"sonine2"``: the second Sonine approximation (a2 and a3)
-#: (:mod:`deltamix.sonine`, docs/sonine.md).
-APPROXIMATIONS = ("maxwellian", "sonine", "sonine2")
 
 #: Largest |ζ*_i| accepted as a steady state.
 RESIDUAL_TOLERANCE = 1e-10
-
-
-class NoSteadyStateError(ValueError):
-    """The mixture has no homogeneous steady state (it cools or heats forever), or none was found."""
 
 
 def _angular_constants(dim: int):
@@ -165,69 +152,6 @@ def cooling_rates(system: System, gamma: Sequence[float], T_star: float) -> np.n
     return cooling_rates_at(system, gamma, delta_star)
 
 
-@dataclass
-class SteadyState:
-    """A homogeneous steady state of the Enskog theory.
-
-    ``T_star`` = T/(m̄Δ²/2); ``gamma`` γ_i = T_i/T (Σ x_i γ_i = 1); ``temperatures`` T_i/(m̄Δ²/2)
-    = γ_i T*; ``T_ratio`` T_1/T_2 (s = 2, else None); ``temperature_ratios`` T_i/T_j (s, s);
-    ``chi`` the χ_ij used; ``residual`` max_i |ζ*_i| at the solution; ``kurtosis`` the predicted
-    κ_i (Sonine approximations only, else None); ``a3`` the third Sonine coefficients a3_i
-    (second Sonine approximation only, else None).
-    """
-
-    system: System
-    T_star: float
-    gamma: np.ndarray
-    residual: float
-    converged: bool
-    approximation: str = "maxwellian"
-    kurtosis: Optional[np.ndarray] = None
-    extra: dict = field(default_factory=dict)
-    a3: Optional[np.ndarray] = None
-
-    @property
-    def temperatures(self) -> np.ndarray:
-        return self.gamma * self.T_star
-
-    @property
-    def temperature_ratios(self) -> np.ndarray:
-        return self.gamma[:, None] / self.gamma[None, :]
-
-    @property
-    def T_ratio(self) -> Optional[float]:
-        return float(self.gamma[0] / self.gamma[1]) if self.system.species == 2 else None
-
-    @property
-    def scaled_temperature(self) -> Optional[float]:
-        """``(1−α)² T*`` when α is common to all pairs (the paper's figures), else None."""
-        alpha = self.system.alpha
-        if np.all(alpha == alpha.flat[0]):
-            return float((1.0 - alpha.flat[0]) ** 2 * self.T_star)
-        return None
-
-    def to_dict(self) -> dict:
-        data = {
-            "method": "theory",
-            "approximation": self.approximation,
-            "T_star": float(self.T_star),
-            "scaled_T": self.scaled_temperature,
-            "gamma": [float(g) for g in self.gamma],
-            "T_ratio": self.T_ratio,
-            "temperatures": [float(t) for t in self.temperatures],
-            "chi": [[float(c) for c in row] for row in self.system.chi],
-            "converged": bool(self.converged),
-            "residual": float(self.residual),
-            "system": self.system.to_dict(),
-        }
-        if self.kurtosis is not None:
-            data["kurtosis"] = [float(k) for k in self.kurtosis]
-        if self.a3 is not None:
-            data["a3"] = [float(a) for a in self.a3]
-        data.update(self.extra)
-        return data
-
-
 def why_no_steady_state(system: System) -> Optional[str]:
     """The reason a mixture can have no homogeneous steady state, or None if it can."""
     if system.delta_scale == 0.0:
@@ -320,6 +244,8 @@ def _relax(system: System, batch: _Batch) -> np.ndarray:
         derivative = total - rates
         return derivative[:free] - derivative[free]
 
+    from scipy import integrate  # only on this fallback path: keeps `import deltamix.theory` light
+
     solution = integrate.solve_ivp(rhs, (0.0, 1e4), np.zeros(free), method="LSODA", rtol=1e-9, atol=1e-12)
     return solution.y[:, -1]
 
@@ -331,6 +257,8 @@ def _solve_one_robust(system: System, batch: _Batch):
     def residual(y):
         gamma = _gamma_from_logs(batch.fractions, np.atleast_2d(y))
         return _differences(batch.rates(gamma, batch.temperature_parameter(gamma)))[0]
+
+    from scipy import optimize  # only on this fallback path: keeps `import deltamix.theory` light
 
     if free == 1:
         # ζ*_1 − ζ*_2 rises with the temperature of species 1: bracket and bisect.
@@ -358,29 +286,17 @@ def _result(system: System, batch: _Batch, logs: np.ndarray, norm: float) -> Ste
     return SteadyState(system, float(1.0 / t**2), gamma[0], float(norm), converged)
 
 
-def steady_state(system: System, approximation: str = "maxwellian") -> SteadyState:
-    """The homogeneous steady state: ``ζ*_i = 0`` for every species.
-
-    ``approximation``: one of :data:`APPROXIMATIONS`; ``"maxwellian"`` is eq. 3.3, the paper's
-    theory; ``"sonine"`` adds the fourth-moment equations ``ξ*_i = 0`` and returns the predicted
-    kurtoses in ``kurtosis`` (:func:`deltamix.sonine.steady_state`); ``"sonine2"`` adds the
-    sixth-moment equations ``η*_i = 0`` too, with the third Sonine coefficients in ``a3``. Raises
+def steady_state(system: System) -> SteadyState:
+    """The homogeneous steady state of eq. 3.3: ``ζ*_i = 0`` for every species. Raises
     :class:`NoSteadyStateError` when every Δ_ij is 0 (cooling forever), when every α_ij is 1
-    (heating forever), or if no solution with max |ζ*_i| < 1e-10 is found.
-    """
-    return steady_states([system], approximation=approximation)[0]
+    (heating forever), or if no solution with max |ζ*_i| < 1e-10 is found."""
+    return steady_states([system])[0]
 
 
-def steady_states(systems: Sequence[System], approximation: str = "maxwellian") -> List[SteadyState]:
-    """Steady states of many mixtures, solved together: mixtures with the same ``s`` and ``d``
-    share one vectorised Newton iteration. Same ``approximation`` and errors as
-    :func:`steady_state`; the order of the input is kept."""
-    if approximation not in APPROXIMATIONS:
-        raise ValueError(f"approximation: must be one of {', '.join(APPROXIMATIONS)}, got {approximation!r}")
-    if approximation in ("sonine", "sonine2"):
-        from . import sonine  # sonine builds on this module
-
-        return sonine.steady_states(systems, order=1 if approximation == "sonine" else 2)
+def steady_states(systems: Sequence[System]) -> List[SteadyState]:
+    """Maxwellian steady states of many mixtures, solved together: mixtures with the same ``s``
+    and ``d`` share one vectorised Newton iteration. Same errors as :func:`steady_state`; the
+    order of the input is kept."""
     systems = list(systems)
     for system in systems:
         _check_has_steady_state(system)
@@ -416,61 +332,3 @@ def steady_states(systems: Sequence[System], approximation: str = "maxwellian") 
                 )
             results[indices[k]] = result
     return results  # type: ignore[return-value]
-
-
-@dataclass
-class Transient:
-    """Theory transient: ``time`` (n,) in the system's time unit and ``partial_temperatures``
-    T_i(t) (n, s) in the system's units of m v² (same as the initial temperatures given)."""
-
-    time: np.ndarray
-    partial_temperatures: np.ndarray
-    system: System
-
-    @property
-    def temperature(self) -> np.ndarray:
-        return self.partial_temperatures @ self.system.fractions
-
-    @property
-    def T_star(self) -> Optional[np.ndarray]:
-        scale = self.system.delta_scale
-        return None if scale == 0 else self.temperature / (0.5 * self.system.mean_mass * scale**2)
-
-
-def collision_frequency(system: System, temperature: float) -> float:
-    """``ν = n σ̄^{d−1} v_th``, ``v_th = sqrt(2T/m̄)``; ``n = 1`` in the Boltzmann limit φ = 0."""
-    density = system.number_density if system.phi > 0 else 1.0
-    return density * system.mean_diameter ** (system.dim - 1) * math.sqrt(2.0 * temperature / system.mean_mass)
-
-
-def rates_of_change(system: System, partial_temperatures: Sequence[float]) -> np.ndarray:
-    """``dT_i/dt = −ζ_i T_i`` with ``ζ_i = ν ζ*_i`` (Maxwellians at the T_i), shape (s,)."""
-    temperatures = np.asarray(partial_temperatures, dtype=float)
-    total = float(np.sum(system.fractions * temperatures))
-    v_th = math.sqrt(2.0 * total / system.mean_mass)
-    rates = cooling_rates_at(system, temperatures / total, system.delta / v_th)
-    return -collision_frequency(system, total) * rates * temperatures
-
-
-def transient(system: System, initial_temperatures: Sequence[float], times: Sequence[float]) -> Transient:
-    """Integrates the homogeneous relaxation ``dT_i/dt = −ζ_i T_i`` (Maxwellian approximation).
-
-    ``initial_temperatures``: T_i(0) (s,), in the system's units (``m v²``, the unit in which
-    Δ_ij is a velocity). ``times``: increasing output times (n,) from 0, in the system's time
-    unit (length/velocity) with the collision frequency ``ν = n σ̄^{d−1} v_th`` (``n = 1`` when φ = 0).
-    """
-    temperatures = np.asarray(initial_temperatures, dtype=float)
-    if temperatures.shape != (system.species,) or np.any(temperatures <= 0):
-        raise ValueError(f"initial_temperatures: must be {system.species} positive values")
-    times = np.asarray(times, dtype=float)
-
-    def rhs(_, log_t):
-        current = np.exp(log_t)
-        return rates_of_change(system, current) / current
-
-    solution = integrate.solve_ivp(
-        rhs, (0.0, float(times[-1])), np.log(temperatures), t_eval=times, method="LSODA", rtol=1e-10, atol=1e-12
-    )
-    if not solution.success:
-        raise RuntimeError(f"transient integration failed: {solution.message}")
-    return Transient(times, np.exp(solution.y.T), system)

@@ -1,0 +1,119 @@
+"""What the ``deltamix`` subcommands share: the exit statuses, :class:`UsageError`, the one-line
+argument parser, reading a system file, argument types, and the run-and-print step of the
+simulation commands (md, dsmc).
+
+Bad input is refused with one line on stderr naming the field and the allowed range, exit
+status 2, nothing on stdout and nothing written. A command that runs but finds no answer (e.g.
+a mixture without a steady state) says why on stderr and exits 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING, Callable
+
+from ..system import System, SystemError
+
+if TYPE_CHECKING:
+    from ..engines.results import SimulationResult
+
+EXIT_BAD_INPUT = 2
+EXIT_NO_RESULT = 1
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports a Ctrl-C
+
+
+class UsageError(Exception):
+    """Bad command-line input: reported as one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but every error is one line and exit status 2."""
+
+    def error(self, message):  # pragma: no cover - exercised through the CLI tests
+        sys.stderr.write(f"deltamix: {message}\n")
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def load_system(path: str) -> System:
+    """Reads and validates a system file; any fault becomes a UsageError naming it."""
+    file = Path(path)
+    if not file.is_file():
+        raise UsageError(f"SYSTEM: no such file: {path}")
+    try:
+        if file.suffix == ".json":
+            return System.from_json(file)
+        return System.from_toml(file)
+    except SystemError as error:
+        raise UsageError(f"{path}: {error}") from None
+
+
+def positive_int(minimum: int = 1):
+    """argparse type: an integer >= minimum (argparse names the option in its message)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {minimum}, got {value}")
+        return value
+
+    return parse
+
+
+def positive_float():
+    """argparse type: a finite number > 0."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}") from None
+        if not (math.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}")
+        return value
+
+    return parse
+
+
+# -- shared by the simulation commands (md, dsmc) ---------------------------------------------------
+
+
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """The arguments every simulation command starts with:
+    ``SYSTEM.toml --particles N --collisions-per-particle C [--seed S] [--json]``."""
+    parser.add_argument("system", metavar="SYSTEM.toml")
+    parser.add_argument("--particles", type=positive_int(2), required=True, metavar="N",
+                        help="number of simulated particles (>= 2)")
+    parser.add_argument("--collisions-per-particle", type=positive_float(), required=True, metavar="C",
+                        help="run length: each particle takes part in C collisions on average, C·N/2 in all (> 0)")
+    parser.add_argument("--seed", type=positive_int(0), default=0, metavar="S",
+                        help="random seed (>= 0, default 0)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def run_simulation(args, simulate: Callable[[], "SimulationResult"],
+                   table: Callable[["SimulationResult"], str],
+                   interruption: Callable[["SimulationResult"], str]) -> int:
+    """Runs the simulation command ``args.command``: ``simulate()`` gives its result, a ValueError
+    from it (bad parameters, refused before anything is written) is a UsageError, a RuntimeError
+    (the run cannot give a result: the collision rate vanished, or the time per collision grew
+    without bound) one line on stderr and EXIT_NO_RESULT. The result goes to stdout as one JSON
+    object (``--json``) or as ``table(result)``; an interrupted run adds one line on stderr,
+    ``interrupted after N collisions`` followed by ``interruption(result)``, and exits with
+    EXIT_INTERRUPTED."""
+    try:
+        result = simulate()
+    except ValueError as error:
+        raise UsageError(str(error)) from None
+    except RuntimeError as error:
+        sys.stderr.write(f"deltamix {args.command}: {error}\n")
+        return EXIT_NO_RESULT
+    print(result.to_json() if args.json else table(result))
+    if result.interrupted:
+        sys.stderr.write(f"deltamix {args.command}: interrupted after {result.collisions} collisions"
+                         f"{interruption(result)}\n")
+        return EXIT_INTERRUPTED
+    return 0

@@ -1,0 +1,61 @@
+"""``deltamix dsmc SYSTEM.toml --particles N --collisions-per-particle C [--seed S] [--json]``:
+a DSMC run of the homogeneous Enskog equation (:mod:`deltamix.engines.dsmc`), its steady
+averages as a table or one JSON object."""
+
+from __future__ import annotations
+
+import sys
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from .. import __version__
+from .common import add_run_arguments, load_system, run_simulation
+
+if TYPE_CHECKING:
+    from ..engines.results import SimulationResult
+
+
+def add_command(commands) -> None:
+    """Adds ``deltamix dsmc SYSTEM.toml --particles N --collisions-per-particle C [--seed S]
+    [--json]`` to the CLI's subparsers."""
+    parser = commands.add_parser("dsmc", help="DSMC of the homogeneous Enskog equation (steady T*, γ_i, κ_i)")
+    add_run_arguments(parser)
+    parser.set_defaults(handler=command_dsmc)
+
+
+def _table(result: SimulationResult) -> str:
+    averages = result.averages()
+    system = result.system
+    state = "interrupted" if result.interrupted else "done"
+    lines = [f"deltamix {__version__} — DSMC, {result.parameters['particles']} particles, "
+             f"{result.collisions} collisions ({state}) in {result.wall_seconds:.1f} s, seed {result.seed} "
+             f"(d = {system.dim}, s = {system.species}, φ = {system.phi:g})",
+             f"  averaged from t = {result.averaged_from_time:.6g} (sample {result.start} of {len(result.series)})"]
+    if averages["T_star"] is not None:
+        lines.append(f"  T*        = {averages['T_star']:.6g} ± {averages['T_star_err']:.2g}")
+        alpha = system.alpha
+        if np.all(alpha == alpha.flat[0]) and alpha.flat[0] < 1:
+            factor = (1 - alpha.flat[0]) ** 2
+            lines.append(f"  (1−α)² T* = {factor * averages['T_star']:.6g} ± {factor * averages['T_star_err']:.2g}")
+    if averages["T_ratio"] is not None:
+        lines.append(f"  T_1/T_2   = {averages['T_ratio']:.6g} ± {averages['T_ratio_err']:.2g}")
+    lines.append("")
+    lines.append("  species   gamma_i                 kurtosis_i")
+    for i in range(system.species):
+        lines.append(f"  {i + 1:7d}   {averages['gamma'][i]:.6f} ± {averages['gamma_err'][i]:.1e}   "
+                     f"{averages['kurtosis'][i]:+.5f} ± {averages['kurtosis_err'][i]:.1e}")
+    return "\n".join(lines)
+
+
+def command_dsmc(args) -> int:
+    from ..engines.dsmc import run  # here, not at the top: `import deltamix.cli` loads no engine (nor scipy)
+
+    system = load_system(args.system)
+    return run_simulation(
+        args,
+        lambda: run(system, args.particles, args.collisions_per_particle, seed=args.seed,
+                    progress=sys.stderr.isatty()),
+        _table,
+        lambda result: "; the averages above cover what was done",
+    )

@@ -1,0 +1,52 @@
+"""``deltamix reproduce [--quick | --full | --theory-only] [--figure K ...] [--out DIR]``: the
+paper's figures (CSV, PNG, PDF) and the report, with the simulations behind their symbols run
+as one resumable sweep (:mod:`deltamix.paper.reproduce`)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from ..sweeps.executors import add_executor_arguments, executor_from_arguments
+from .common import UsageError
+
+
+def add_command(commands) -> None:
+    parser = commands.add_parser("reproduce", help="the paper's figures: CSV, PNG, PDF and a report")
+    size = parser.add_mutually_exclusive_group()
+    size.add_argument("--quick", action="store_true", help="fewer points, shorter runs (default; < 15 min on 2 cores)")
+    size.add_argument("--full", action="store_true", help="publication precision (relative error of T* < 0.5%% per point)")
+    size.add_argument("--theory-only", action="store_true", help="draw the theory lines only (seconds)")
+    parser.add_argument("--figure", type=int, action="append", metavar="K", help="only figure K (repeatable; 1..10)")
+    parser.add_argument("--out", default="results", help="output folder (default: results)")
+    parser.add_argument("--maxwellian-only", action="store_true",
+                        help="draw only the paper's Maxwellian theory lines (default: also the first-Sonine lines, dashed)")
+    add_executor_arguments(parser)
+    parser.set_defaults(handler=command_reproduce)
+
+
+def command_reproduce(args) -> int:
+    # here, not at the top: `import deltamix.cli` loads neither the paper's figures nor the store
+    from ..paper.figures import FIGURES
+    from ..paper.reproduce import PRESETS, reproduce
+
+    figures = args.figure or list(FIGURES) + [10]
+    unknown = [k for k in figures if k not in FIGURES and k != 10]
+    if unknown:
+        raise UsageError(f"--figure: must be in 1..10, got {unknown[0]}")
+    preset = None if args.theory_only else PRESETS["full" if args.full else "quick"]
+    approximations = ("maxwellian",) if args.maxwellian_only else ("maxwellian", "sonine")
+    start = time.perf_counter()
+    executor = None
+    if preset is not None and (args.scheduler or args.slurm):
+        executor = executor_from_arguments(args)
+    try:
+        reproduce(Path(args.out), sorted(set(figures)), preset=preset, executor=executor,
+                  workers=args.workers, approximations=approximations)
+    finally:
+        if executor is not None:
+            executor.shutdown()
+    print(f"deltamix reproduce ({'theory only' if preset is None else preset.name}): {len(set(figures))} figure(s) "
+          f"in {time.perf_counter() - start:.1f} s -> {args.out}", file=sys.stderr)
+    return 0
