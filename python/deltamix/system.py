@@ -33,6 +33,9 @@ from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence, Union
 
 import numpy as np
+import tomli_w
+
+from ._files import write_atomically
 
 try:  # Python ≥ 3.11
     import tomllib as _toml
@@ -244,20 +247,13 @@ class System:
         return json.dumps(self.to_dict(), **kwargs)
 
     def to_toml(self) -> str:
-        """The system file; :meth:`from_toml` reads it back to an equal System."""
-        data = self.to_dict()
-        lines = [f"dim = {data['dim']}", f"phi = {data['phi']!r}"]
-        if "chi" in data:
-            lines.append(f"chi = {_toml_value(data['chi'])}")
-        for entry in data["species"]:
-            lines += ["", "[[species]]"] + [f"{key} = {value!r}" for key, value in entry.items()]
-        lines += ["", "[collisions]"] + [f"{key} = {_toml_value(value)}" for key, value in data["collisions"].items()]
-        return "\n".join(lines) + "\n"
+        """The system file (written by tomli-w); :meth:`from_toml` reads it back to an equal System."""
+        return tomli_w.dumps(self.to_dict())
 
     def save(self, path: Union[str, Path]) -> None:
         """Writes the system file (TOML, or JSON when the name ends in .json)."""
         path = Path(path)
-        path.write_text(self.to_json(indent=2) + "\n" if path.suffix == ".json" else self.to_toml())
+        write_atomically(path, self.to_json(indent=2) + "\n" if path.suffix == ".json" else self.to_toml())
 
     def replace(self, **changes) -> "System":
         """A copy with some parameters changed: ``masses``, ``diameters``, ``fractions``, ``dim``,
@@ -467,9 +463,3 @@ def _compact(matrix: np.ndarray):
     if np.all(matrix == matrix.flat[0]):
         return float(matrix.flat[0])
     return [[float(v) for v in row] for row in matrix]
-
-
-def _toml_value(value) -> str:
-    if isinstance(value, list):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    return repr(float(value))

@@ -25,26 +25,25 @@ def add_command(commands) -> None:
 
 
 def _table(result: SimulationResult) -> str:
-    averages = result.averages()
     system = result.system
     state = "interrupted" if result.interrupted else "done"
     lines = [f"deltamix {__version__} — DSMC, {result.parameters['particles']} particles, "
              f"{result.collisions} collisions ({state}) in {result.wall_seconds:.1f} s, seed {result.seed} "
              f"(d = {system.dim}, s = {system.species}, φ = {system.phi:g})",
              f"  averaged from t = {result.averaged_from_time:.6g} (sample {result.start} of {len(result.series)})"]
-    if averages["T_star"] is not None:
-        lines.append(f"  T*        = {averages['T_star']:.6g} ± {averages['T_star_err']:.2g}")
+    if result.T_star is not None:
+        lines.append(f"  T*        = {result.T_star:.6g} ± {result.T_star_err:.2g}")
         alpha = system.alpha
         if np.all(alpha == alpha.flat[0]) and alpha.flat[0] < 1:
             factor = (1 - alpha.flat[0]) ** 2
-            lines.append(f"  (1−α)² T* = {factor * averages['T_star']:.6g} ± {factor * averages['T_star_err']:.2g}")
-    if averages["T_ratio"] is not None:
-        lines.append(f"  T_1/T_2   = {averages['T_ratio']:.6g} ± {averages['T_ratio_err']:.2g}")
+            lines.append(f"  (1−α)² T* = {factor * result.T_star:.6g} ± {factor * result.T_star_err:.2g}")
+    if result.T_ratio is not None:
+        lines.append(f"  T_1/T_2   = {result.T_ratio:.6g} ± {result.T_ratio_err:.2g}")
     lines.append("")
     lines.append("  species   gamma_i                 kurtosis_i")
     for i in range(system.species):
-        lines.append(f"  {i + 1:7d}   {averages['gamma'][i]:.6f} ± {averages['gamma_err'][i]:.1e}   "
-                     f"{averages['kurtosis'][i]:+.5f} ± {averages['kurtosis_err'][i]:.1e}")
+        lines.append(f"  {i + 1:7d}   {result.gamma[i]:.6f} ± {result.gamma_err[i]:.1e}   "
+                     f"{result.kurtosis[i]:+.5f} ± {result.kurtosis_err[i]:.1e}")
     return "\n".join(lines)
 
 

@@ -1,11 +1,35 @@
-"""The collision-count progress bar of the simulation commands (stderr), shared by DSMC and MD."""
+"""The progress bars (tqdm): collisions of a DSMC or MD run (stderr), shared by both engines;
+:class:`Bar` is also the sweeps' bar over runs."""
 
 from __future__ import annotations
 
-import math
+import os
 import sys
 import time
 from typing import Optional, TextIO
+
+from tqdm import tqdm
+
+
+class Bar(tqdm):
+    """tqdm without its monitor thread (it only tunes ``miniters``, which these bars do not use),
+    sized to the terminal of ``file``, or unlimited where the terminal reports no size (a bare
+    pseudo-terminal says 0 × 0, which tqdm takes as no room at all and then draws nothing)."""
+
+    monitor_interval = 0
+
+    def __init__(self, *args, file=None, **kwargs):
+        try:
+            size = os.get_terminal_size(file.fileno())
+        except (AttributeError, OSError, ValueError):  # not a terminal, or no descriptor (StringIO)
+            size = os.terminal_size((0, 0))
+        kwargs.setdefault("ncols", size.columns or 1000)
+        kwargs.setdefault("nrows", size.lines or 20)
+        super().__init__(*args, file=file, **kwargs)
+
+
+#: ``md [####....]  42.0%  4.200e+06/1.000e+07 collisions  00:12 elapsed  ETA 00:17``
+BAR_FORMAT = "{desc} [{bar:30}] {percentage:5.1f}%  {n:.3e}/{total:.3e} collisions  {elapsed} elapsed  ETA {remaining}"
 
 
 class CollisionProgress:
@@ -13,35 +37,30 @@ class CollisionProgress:
     at most every half second; ``close()`` ends the line. Silent unless ``enabled`` (by default:
     when the stream is a terminal)."""
 
-    width = 30
-
     def __init__(self, label: str, stream: Optional[TextIO] = None, enabled: Optional[bool] = None):
         self.label = label
         self.stream = stream or sys.stderr
         self.enabled = self.stream.isatty() if enabled is None else enabled
-        self.start = time.monotonic()
-        self.last = -1.0
-        self.drawn = False
+        self._bar: Optional[Bar] = None
+        self._started = time.time()  # tqdm's clock: the bar's elapsed time and ETA count from here
 
     def __call__(self, done: int, total: int, force: bool = False) -> None:
         if not self.enabled:
             return
-        now = time.monotonic()
-        if not force and now - self.last < 0.5 and done < total:
-            return
-        self.last = now
-        fraction = done / total if total else 1.0
-        elapsed = now - self.start
-        eta = elapsed * (1.0 - fraction) / fraction if fraction > 0 else float("nan")
-        filled = int(self.width * fraction)
-        eta_text = f"{eta:.0f} s" if math.isfinite(eta) else "? s"
-        self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {100 * fraction:5.1f}%  "
-                          f"{done:.3e}/{total:.3e} collisions  {elapsed:.0f} s elapsed  ETA {eta_text}")
-        self.stream.flush()
-        self.drawn = True
+        first = self._bar is None
+        if first:  # created at the first call, when the total is known
+            self._bar = Bar(total=total, desc=self.label, file=self.stream, bar_format=BAR_FORMAT, ascii=".#",
+                            mininterval=0.5, dynamic_ncols=False, leave=True)
+            self._bar.start_t = self._started
+        bar = self._bar
+        bar.total = total
+        bar.n = done
+        if first or force or done >= total:
+            bar.refresh()
+        else:
+            bar.update(0)  # redraws when mininterval has passed since the last draw
 
     def close(self) -> None:
-        if self.drawn:
-            self.stream.write("\n")
-            self.stream.flush()
-            self.drawn = False
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None

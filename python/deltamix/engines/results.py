@@ -7,6 +7,7 @@ temperatures in ``T_star`` are ``T/(m̄Δ²/2)`` (eq. 3.9), and ``temperatures``
 
 from __future__ import annotations
 
+import copy
 import json
 import platform
 from dataclasses import dataclass, field
@@ -76,7 +77,13 @@ class SimulationResult:
 
     Steady-state averages are taken over ``series[start:]`` with ``start`` detected on the
     total temperature (see :mod:`deltamix.engines.statistics`) unless given; every average carries a
-    standard error that accounts for time correlation.
+    standard error that accounts for time correlation. They are read-only attributes, as for
+    the theory's :class:`~deltamix.theory.SteadyState`: ``T_star``, ``T_star_err``, ``gamma``,
+    ``gamma_err``, ``kurtosis``, ``kurtosis_err``, ``temperatures`` (T_i/(m̄Δ²/2)),
+    ``temperatures_err``, ``T_ratio``, ``T_ratio_err`` (per-species values as read-only numpy
+    arrays; None where undefined: T* without any Δ_ij, T_1/T_2 unless s = 2), and the average of
+    every scalar extra series by its name (MD: ``compressibility_factor``, ...). ``averages()``
+    gives them all as one dict of plain numbers and lists, the keys of :meth:`to_json`.
     """
 
     system: System
@@ -117,6 +124,51 @@ class SimulationResult:
 
     def averages(self) -> dict:
         """Steady-state averages and errors of T*, γ_i, T_1/T_2, κ_i and the extra series."""
+        return copy.deepcopy(self._averages())
+
+    def _averages(self) -> dict:
+        """The averages, computed once per ``start`` and series."""
+        key = (self.start, id(self.series), len(self.series))
+        cached = self.__dict__.get("_cached_averages")
+        if cached is None or cached[0] != key:
+            cached = (key, self._compute_averages())
+            self.__dict__["_cached_averages"] = cached
+        return cached[1]
+
+    def _average_attribute(self, name: str):
+        value = self._averages()[name]
+        if isinstance(value, list):
+            array = np.array(value, dtype=float)
+            array.setflags(write=False)
+            return array
+        return value
+
+    T_star = property(lambda self: self._average_attribute("T_star"), doc="T/(m̄Δ²/2) averaged (None if every Δ_ij = 0).")
+    T_star_err = property(lambda self: self._average_attribute("T_star_err"), doc="Standard error of T_star.")
+    gamma = property(lambda self: self._average_attribute("gamma"), doc="γ_i = T_i/T averaged, (s,).")
+    gamma_err = property(lambda self: self._average_attribute("gamma_err"), doc="Standard errors of gamma, (s,).")
+    kurtosis = property(lambda self: self._average_attribute("kurtosis"), doc="κ_i averaged, (s,).")
+    kurtosis_err = property(lambda self: self._average_attribute("kurtosis_err"), doc="Standard errors of kurtosis, (s,).")
+    temperatures = property(lambda self: self._average_attribute("temperatures"),
+                            doc="T_i/(m̄Δ²/2) averaged, (s,) (None if every Δ_ij = 0).")
+    temperatures_err = property(lambda self: self._average_attribute("temperatures_err"),
+                                doc="Standard errors of temperatures, (s,).")
+    T_ratio = property(lambda self: self._average_attribute("T_ratio"), doc="T_1/T_2 averaged (s = 2, else None).")
+    T_ratio_err = property(lambda self: self._average_attribute("T_ratio_err"), doc="Standard error of T_ratio.")
+
+    def __getattr__(self, name: str):
+        # The averages of the extra series (e.g. MD's compressibility_factor) by name; only
+        # called when ordinary lookup fails, and never for private names (copy, pickle).
+        series = self.__dict__.get("series")
+        if name.startswith("_") or series is None:
+            raise AttributeError(name)
+        base = name[:-4] if name.endswith("_err") else name
+        values = series.extra.get(base)
+        if values is None or np.asarray(values).ndim != 1:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        return self._average_attribute(name)
+
+    def _compute_averages(self) -> dict:
         T_i = self.series.partial_temperatures
         total = self.total_temperature_series()
         unit = self.temperature_unit

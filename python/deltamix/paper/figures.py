@@ -322,7 +322,7 @@ def plot_distributions(runs: Sequence[tuple], directory: Path) -> List[Path]:
         system = result.system
         predicted = theory.steady_state(system, approximation="sonine").kurtosis
         second = theory.steady_state(system, approximation="sonine2")
-        measured = result.averages()["kurtosis"]
+        measured = result.kurtosis
         c = np.linspace(0.0, 4.0, 400)
         maxwellian = math.pi ** (-system.dim / 2) * np.exp(-c * c)
         for species, color in zip(range(system.species), ("black", "tab:blue")):

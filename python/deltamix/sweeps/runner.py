@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, Iterable, List, Mapping, Optional, TextIO, Union
 
+from ..engines.progress import Bar
 from .executors import LocalProcessExecutor
 from .spec import OUTPUT_FILE_OPTIONS, RunSpec, SpecError, _jsonable
 from .store import ResultsStore, simulation_record
@@ -218,11 +219,13 @@ def _clock(seconds: float) -> str:
     return f"{hours}:{rest // 60:02d}:{rest % 60:02d}" if hours else f"{rest // 60:02d}:{rest % 60:02d}"
 
 
-class _Progress:
-    """A bar over runs on a text stream: redrawn in place on a terminal, one line per finished
-    run otherwise (logs). ETA = elapsed × remaining / finished, over the runs of this sweep."""
+#: ``sweep [####....] 3/40 runs (3 stored, 1 failed)  elapsed 00:12  ETA 02:28``
+_BAR_FORMAT = "sweep [{bar:24}] {n_fmt}/{total_fmt} runs ({desc})  elapsed {elapsed}  ETA {remaining}"
 
-    width = 24
+
+class _Progress:
+    """A bar over runs on a text stream: a tqdm bar redrawn in place on a terminal; on any other
+    stream (a log) one line per finished run, in the same format. ``stream`` None: silent."""
 
     def __init__(self, total: int, stream: Optional[TextIO]):
         self.total = total
@@ -230,50 +233,47 @@ class _Progress:
         self.terminal = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
         self.start = time.monotonic()
         self.stored = self.failed = 0
-        self._last_draw = 0.0
+        self._bar = (Bar(total=total, desc=self._counts(), file=stream, bar_format=_BAR_FORMAT, ascii=".#",
+                         mininterval=1.0, dynamic_ncols=False, leave=True) if self.terminal else None)
+
+    def _counts(self) -> str:
+        return f"{self.stored} stored" + (f", {self.failed} failed" if self.failed else "")
 
     def line(self) -> str:
-        finished = self.stored + self.failed
-        elapsed = time.monotonic() - self.start
-        eta = elapsed * (self.total - finished) / finished if finished else float("nan")
-        filled = int(self.width * finished / self.total) if self.total else self.width
-        bar = "#" * filled + "." * (self.width - filled)
-        failed = f", {self.failed} failed" if self.failed else ""
-        return (f"sweep [{bar}] {finished}/{self.total} runs ({self.stored} stored{failed})"
-                f"  elapsed {_clock(elapsed)}  ETA {_clock(eta)}")
+        return Bar.format_meter(self.stored + self.failed, self.total, time.monotonic() - self.start,
+                                bar_format=_BAR_FORMAT, ascii=".#", prefix=self._counts())
 
     def advance(self, *, stored: int = 0, failed: int = 0) -> None:
         self.stored += stored
         self.failed += failed
         if self.stream is None:
             return
-        if self.terminal:
-            self.draw(force=True)
+        if self._bar is not None:
+            self._bar.set_description_str(self._counts(), refresh=False)
+            self._bar.n = self.stored + self.failed
+            self._bar.refresh()
         else:
             print(self.line(), file=self.stream, flush=True)
 
-    def draw(self, force: bool = False) -> None:
-        if self.stream is None or not self.terminal:
-            return
-        now = time.monotonic()
-        if force or now - self._last_draw >= 1.0:
-            self._last_draw = now
-            self.stream.write("\r\x1b[2K" + self.line())
-            self.stream.flush()
+    def draw(self) -> None:
+        """Redraws the terminal bar (its clock) at most once a second."""
+        if self._bar is not None:
+            self._bar.update(0)
 
     def message(self, text: str) -> None:
         if self.stream is None:
             return
-        if self.terminal:
-            self.stream.write("\r\x1b[2K")
-        print(text, file=self.stream, flush=True)
-        self.draw(force=True)
+        if self._bar is not None:
+            Bar.write(text, file=self.stream)
+        else:
+            print(text, file=self.stream, flush=True)
 
     def close(self, summary: str) -> None:
         if self.stream is None:
             return
-        if self.terminal:
-            self.stream.write("\r\x1b[2K" + self.line() + "\n")
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
         print(f"sweep: {summary}", file=self.stream, flush=True)
 
 

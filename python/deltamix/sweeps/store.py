@@ -27,7 +27,6 @@ run is stored exactly once. A stored run is never overwritten.
 from __future__ import annotations
 
 import contextlib
-import csv
 import datetime
 import json
 import os
@@ -603,11 +602,14 @@ def _scalar(value: Any) -> Any:
 
 
 class RunTable:
-    """A tidy table: one row (a dict) per run, ``columns`` the union of the rows' columns (in
-    the order given, else first seen); a run without a column has None there.
+    """A tidy table: one row per run, ``columns`` the union of the rows' columns (in the order
+    given, else first seen); a run without a column has None there. It is a pandas DataFrame
+    (:attr:`frame`, object columns holding the values as stored: int, float, bool, str or None)
+    behind the few accessors the sweeps use; :meth:`to_pandas` gives it with inferred dtypes
+    (missing values NaN/NA) for analysis.
 
-    ``table[i]`` is a row, ``table["T_star"]`` a column as a numpy array (float with NaN for
-    missing numbers, object for text), ``table.where(method="dsmc")`` the matching rows.
+    ``table[i]`` is a row (a dict), ``table["T_star"]`` a column as a numpy array (float with
+    NaN for missing numbers, object for text), ``table.where(method="dsmc")`` the matching rows.
     """
 
     def __init__(self, rows: Sequence[Mapping[str, Any]], columns: Optional[Sequence[str]] = None):
@@ -617,11 +619,26 @@ class RunTable:
                 for name in row:
                     seen.setdefault(name, None)
             columns = list(seen)
-        self.columns: List[str] = list(columns)
-        self.rows: List[Dict[str, Any]] = [{name: row.get(name) for name in self.columns} for row in rows]
+        columns = list(columns)
+        self.frame = pandas().DataFrame({name: pandas().Series([row.get(name) for row in rows], dtype=object)
+                                         for name in columns}, columns=columns)
+
+    @classmethod
+    def _of_frame(cls, frame) -> "RunTable":
+        table = cls.__new__(cls)
+        table.frame = frame.reset_index(drop=True)
+        return table
+
+    @property
+    def columns(self) -> List[str]:
+        return list(self.frame.columns)
+
+    @property
+    def rows(self) -> List[Dict[str, Any]]:
+        return [dict(zip(self.frame.columns, values)) for values in self.frame.itertuples(index=False, name=None)]
 
     def __len__(self) -> int:
-        return len(self.rows)
+        return len(self.frame)
 
     def __iter__(self) -> Iterator[Dict[str, Any]]:
         return iter(self.rows)
@@ -629,33 +646,39 @@ class RunTable:
     def __getitem__(self, item: Union[int, str]):
         if isinstance(item, str):
             return self.column(item)
-        return self.rows[item]
+        return dict(zip(self.frame.columns, self.frame.iloc[item].tolist()))
 
     def __repr__(self) -> str:
-        return f"RunTable({len(self.rows)} rows × {len(self.columns)} columns)"
+        return f"RunTable({len(self.frame)} rows × {len(self.frame.columns)} columns)"
 
     def column(self, name: str) -> np.ndarray:
-        if name not in self.columns:
+        if name not in self.frame.columns:
             raise KeyError(f"no column {name!r} (columns: {', '.join(self.columns)})")
-        values = [row[name] for row in self.rows]
+        values = self.frame[name].tolist()
         if all(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in values):
             return np.array([np.nan if v is None else float(v) for v in values], dtype=float)
         return np.array(values, dtype=object)
 
     def where(self, **criteria) -> "RunTable":
         """Rows whose columns equal the given values, e.g. ``where(method="dsmc", dim=2)``."""
-        return RunTable([row for row in self.rows if all(row.get(k) == v for k, v in criteria.items())], self.columns)
+        keep = np.ones(len(self.frame), dtype=bool)
+        for name, value in criteria.items():
+            cells = self.frame[name].tolist() if name in self.frame.columns else [None] * len(self.frame)
+            keep &= np.array([cell == value for cell in cells], dtype=bool)
+        return RunTable._of_frame(self.frame[keep])
+
+    def to_pandas(self):
+        """A copy of the table as a pandas DataFrame with inferred dtypes (missing values NaN/NA)."""
+        return self.frame.infer_objects()
 
     def to_csv(self, path: Union[str, os.PathLike]) -> Path:
         """Writes the table as CSV (header row of column names; empty cells for missing values;
-        floats in full precision) and returns the path. Written to a temporary file, then renamed."""
+        floats in full precision, ``repr``) and returns the path, atomically. The bytes are those
+        of :func:`csv.writer` (CRLF line ends, minimal quoting), as before pandas wrote them."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         with atomic_open(path, "w", newline="") as handle:
-            writer = csv.writer(handle)
-            writer.writerow(self.columns)
-            for row in self.rows:
-                writer.writerow(["" if row[name] is None else _csv_cell(row[name]) for name in self.columns])
+            self.frame.to_csv(handle, index=False, na_rep="", lineterminator="\r\n")
         return path
 
     def to_parquet(self, path: Union[str, os.PathLike]) -> Path:
@@ -667,6 +690,7 @@ class RunTable:
 
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
+        # From the rows, not the object frame: pyarrow infers each column's type from the values.
         table = pyarrow.Table.from_pylist(self.rows)
         with atomic_path(path) as temporary:
             pyarrow.parquet.write_table(table, temporary)
@@ -681,10 +705,12 @@ class RunTable:
         return written
 
 
-def _csv_cell(value: Any) -> str:
-    if isinstance(value, float):
-        return repr(value)
-    return str(value)
+def pandas():
+    """The pandas module, imported on first use (it takes a good part of a second, and most
+    commands never build a table)."""
+    import pandas
+
+    return pandas
 
 
 def parquet_available() -> bool:
@@ -695,22 +721,16 @@ def parquet_available() -> bool:
     return True
 
 
+def _exact_floats() -> dict:
+    """pandas < 3 parses floats exactly only when asked; pandas 3 always does, and deprecates the option."""
+    return {"float_precision": "round_trip"} if int(pandas().__version__.split(".")[0]) < 3 else {}
+
+
 def read_csv(path: Union[str, os.PathLike]) -> RunTable:
-    """Reads a table written by :meth:`RunTable.to_csv`: numbers back to int/float, ``True``/``False``
-    to bool, empty cells to None, anything else kept as text."""
-    with open(path, newline="", encoding="utf-8") as handle:
-        rows = list(csv.DictReader(handle))
-    return RunTable([{name: _parse_cell(value) for name, value in row.items()} for row in rows])
-
-
-def _parse_cell(text: str) -> Any:
-    if text == "":
-        return None
-    if text in ("True", "False"):
-        return text == "True"
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text
+    """Reads a table written by :meth:`RunTable.to_csv` (pandas, one type per column): integer
+    columns back to int, the others to float, ``True``/``False`` to bool, empty cells to None,
+    anything else kept as text; floats exactly (round-trip parsing)."""
+    frame = pandas().read_csv(path, keep_default_na=False, na_values=[""], **_exact_floats(),
+                              dtype_backend="numpy_nullable", encoding="utf-8")
+    frame = frame.astype(object)
+    return RunTable._of_frame(frame.where(frame.notna(), None))
