@@ -31,12 +31,11 @@ def add_command(commands) -> None:
 
 
 def _table(result: SimulationResult) -> str:
-    averages = result.averages()
     system = result.system
     extra = result.extra
 
     def value(name: str, index=None) -> str:
-        mean, error = averages.get(name), averages.get(f"{name}_err")
+        mean, error = getattr(result, name, None), getattr(result, f"{name}_err", None)
         if index is not None and mean is not None:
             mean, error = mean[index], error[index]
         if mean is None:

@@ -27,7 +27,6 @@ Rerunning the same sweep resumes it.
 from __future__ import annotations
 
 import concurrent.futures
-import math
 import os
 import platform
 import sys
@@ -193,7 +192,7 @@ class SweepReport:
             parts.append(f"{self.duplicates} computed twice (copy discarded)")
         if self.restarts:
             parts.append(f"{self.restarts} local worker restarts")
-        text = ", ".join(parts) + f" in {_clock(self.wall_seconds)}"
+        text = ", ".join(parts) + f" in {Bar.format_interval(self.wall_seconds)}"
         return text + (" (interrupted)" if self.interrupted else "")
 
     def __str__(self) -> str:
@@ -209,14 +208,6 @@ class SweepInterrupted(KeyboardInterrupt):
 
 
 # -- progress ------------------------------------------------------------------------------------
-
-
-def _clock(seconds: float) -> str:
-    if not math.isfinite(seconds):
-        return "--:--"
-    seconds = int(round(seconds))
-    hours, rest = divmod(seconds, 3600)
-    return f"{hours}:{rest // 60:02d}:{rest % 60:02d}" if hours else f"{rest // 60:02d}:{rest % 60:02d}"
 
 
 #: ``sweep [####....] 3/40 runs (3 stored, 1 failed)  elapsed 00:12  ETA 02:28``

@@ -610,6 +610,8 @@ class RunTable:
 
     ``table[i]`` is a row (a dict), ``table["T_star"]`` a column as a numpy array (float with
     NaN for missing numbers, object for text), ``table.where(method="dsmc")`` the matching rows.
+    (A class around the frame, not the frame itself: its callers index rows by position, read
+    ``columns`` as a list and need None, not NaN, for a missing value.)
     """
 
     def __init__(self, rows: Sequence[Mapping[str, Any]], columns: Optional[Sequence[str]] = None):
