@@ -27,25 +27,22 @@ run is stored exactly once. A stored run is never overwritten.
 from __future__ import annotations
 
 import contextlib
-import csv
 import datetime
-import hashlib
 import json
-import math
 import os
 import platform
 import secrets
 import shutil
-import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Dict, Iterable, Iterator, List, Mapping, Optional, Sequence, Union
 
 import numpy as np
 
-from . import __version__
-from .system import System
+from .. import __version__
+from .._files import atomic_open, atomic_path, fsync_directory, write_atomically
+from .spec import METHODS, OUTPUT_FILE_OPTIONS, RunSpec, SpecError, _jsonable
 
 __all__ = [
     "METHODS",
@@ -58,15 +55,6 @@ __all__ = [
     "RunTable",
     "read_csv",
 ]
-
-#: The methods a RunSpec can name.
-METHODS = ("theory", "dsmc", "md")
-
-#: Options whose value names an output file. In a spec they hold a bare file name; the run
-#: writes that file inside its own run directory (so the key never depends on where the store is).
-OUTPUT_FILE_OPTIONS = {"theory": (), "dsmc": (), "md": ("snapshots", "checkpoint", "gij")}
-#: Options a spec may not have: they read files from outside the run (the key could not say what ran).
-REFUSED_OPTIONS = {"theory": (), "dsmc": ("resume",), "md": ("resume",)}
 
 #: Output files of a simulation run, beside result.json: the time series (``TimeSeries.to_dict()``)
 #: and the result fields too large for the table (arrays of more than LARGE_VALUE_SIZE numbers).
@@ -81,227 +69,7 @@ _TMP = "_tmp"
 _FAILURES = "_failures"
 
 
-class SpecError(ValueError):
-    """An invalid run specification; ``field`` names the offending field (``parameters.particles``)."""
-
-    def __init__(self, field: str, message: str):
-        self.field = field
-        super().__init__(f"{field}: {message}")
-
-
-# -- canonical JSON --------------------------------------------------------------------------
-
-
-def _jsonable(value: Any, where: str = "value") -> Any:
-    """Plain JSON types: numpy scalars/arrays become numbers/lists, tuples lists, non-finite floats None."""
-    if isinstance(value, Mapping):
-        out = {}
-        for key, item in value.items():
-            if not isinstance(key, str):
-                raise TypeError(f"{where}: keys must be strings, got {key!r}")
-            out[key] = _jsonable(item, f"{where}.{key}")
-        return out
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist(), where)
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(item, where) for item in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    if value is None or isinstance(value, str):
-        return value
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"{where}: {type(value).__name__} is not JSON-serialisable ({value!r})")
-
-
-def _canonical_numbers(value: Any) -> Any:
-    """Integral floats become ints, so that ``1000`` and ``1000.0`` name the same run."""
-    if isinstance(value, dict):
-        return {key: _canonical_numbers(item) for key, item in value.items()}
-    if isinstance(value, list):
-        return [_canonical_numbers(item) for item in value]
-    if isinstance(value, float) and value.is_integer() and abs(value) < 2**53:
-        return int(value)
-    return value
-
-
-def canonical_json(value: Any) -> str:
-    """Sorted keys, no whitespace, no NaN: the same data always gives the same text."""
-    return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
-
-
-# -- the run specification ---------------------------------------------------------------------
-
-
-def _positive_integer(field: str, value: Any) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise SpecError(field, f"must be a positive integer, got {value!r}")
-    if not float(value).is_integer() or value < 1:
-        raise SpecError(field, f"must be a positive integer, got {value!r}")
-    return int(value)
-
-
-@dataclass(frozen=True, eq=False)
-class RunSpec:
-    """One run of a sweep: small, picklable, hashable, validated when built.
-
-    Parameters
-    ----------
-    system : System or mapping
-        The mixture; stored as ``System.to_dict()`` (validated, canonical form).
-    method : str
-        ``"theory"`` (:func:`deltamix.theory.steady_state`; parameters are its keyword options),
-        ``"dsmc"`` or ``"md"`` (parameters ``particles`` (int ≥ 1) and ``collisions_per_particle``
-        (> 0) are required; every other parameter is passed to the engine's ``run`` as a keyword).
-    parameters : mapping
-        JSON-able method parameters. Integral floats are stored as ints. The output-file options
-        of :data:`OUTPUT_FILE_OPTIONS` (MD ``snapshots``, ``checkpoint``, ``gij``) must be bare
-        file names: the file is written inside the run's directory. ``resume`` is refused.
-    seed : int
-        Seed of the random generator (≥ 0); recorded for theory runs too, where it is unused.
-
-    Two specs are equal, and hash equal, when their canonical JSON is equal.
-    """
-
-    system: Dict[str, Any]
-    method: str
-    parameters: Dict[str, Any] = field(default_factory=dict)
-    seed: int = 0
-
-    def __post_init__(self):
-        if self.method not in METHODS:
-            raise SpecError("method", f"must be one of {', '.join(METHODS)}, got {self.method!r}")
-        system = self.system
-        if isinstance(system, System):
-            system = system.to_dict()
-        elif isinstance(system, Mapping):
-            system = System.from_dict(system).to_dict()
-        else:
-            raise SpecError("system", f"must be a System or its mapping, got {type(system).__name__}")
-        object.__setattr__(self, "system", system)
-
-        if not isinstance(self.parameters, Mapping):
-            raise SpecError("parameters", f"must be a mapping, got {type(self.parameters).__name__}")
-        try:
-            parameters = _canonical_numbers(_jsonable(dict(self.parameters), "parameters"))
-        except TypeError as error:
-            raise SpecError("parameters", str(error)) from None
-        if self.method in ("dsmc", "md"):
-            for required in ("particles", "collisions_per_particle"):
-                if required not in parameters:
-                    raise SpecError(f"parameters.{required}", f"is required for method {self.method!r}")
-            parameters["particles"] = _positive_integer("parameters.particles", parameters["particles"])
-            cpp = parameters["collisions_per_particle"]
-            if isinstance(cpp, bool) or not isinstance(cpp, (int, float)) or not cpp > 0:
-                raise SpecError("parameters.collisions_per_particle", f"must be a number > 0, got {cpp!r}")
-        for option in REFUSED_OPTIONS[self.method]:
-            if option in parameters:
-                raise SpecError(f"parameters.{option}", "is not allowed in a run spec (a run starts from its spec alone)")
-        for option in OUTPUT_FILE_OPTIONS[self.method]:
-            if option in parameters and parameters[option] is not None:
-                name = parameters[option]
-                if not isinstance(name, str) or not name or name != Path(name).name or name in (".", ".."):
-                    raise SpecError(
-                        f"parameters.{option}",
-                        f"must be a bare file name (it is written inside the run directory), got {name!r}",
-                    )
-        object.__setattr__(self, "parameters", parameters)
-
-        seed = self.seed
-        if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise SpecError("seed", f"must be an integer >= 0, got {seed!r}")
-        object.__setattr__(self, "seed", int(seed))
-
-    # -- identity --------------------------------------------------------------------------
-
-    def to_dict(self) -> dict:
-        """``{"method", "system", "parameters", "seed"}``, plain JSON types (copies)."""
-        return json.loads(self.canonical_json())
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> "RunSpec":
-        unknown = sorted(set(data) - {"method", "system", "parameters", "seed"})
-        if unknown:
-            raise SpecError(unknown[0], "unknown key (allowed: method, parameters, seed, system)")
-        for required in ("method", "system"):
-            if required not in data:
-                raise SpecError(required, "is required")
-        return cls(
-            system=data["system"], method=data["method"], parameters=data.get("parameters", {}), seed=data.get("seed", 0)
-        )
-
-    def canonical_json(self) -> str:
-        return canonical_json(
-            {"method": self.method, "system": self.system, "parameters": self.parameters, "seed": self.seed}
-        )
-
-    def key(self, version: Optional[str] = None) -> str:
-        """``"<method>-<24 hex digits>"``: the first 96 bits of the SHA-256 of the canonical JSON of
-        ``{"spec": …, "version": deltamix.__version__}``. Stable across processes, hosts and Python
-        versions; a new package version gives new keys (runs are never mixed across versions)."""
-        version = __version__ if version is None else version
-        text = canonical_json({"spec": json.loads(self.canonical_json()), "version": version})
-        return f"{self.method}-{hashlib.sha256(text.encode()).hexdigest()[:24]}"
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, RunSpec):
-            return NotImplemented
-        return self.canonical_json() == other.canonical_json()
-
-    def __hash__(self) -> int:
-        return hash(self.canonical_json())
-
-    # -- convenience -------------------------------------------------------------------------
-
-    def to_system(self) -> System:
-        return System.from_dict(self.system)
-
-    def replace(self, **changes) -> "RunSpec":
-        """A copy with ``system``, ``method``, ``parameters`` or ``seed`` changed."""
-        data = {"system": self.system, "method": self.method, "parameters": self.parameters, "seed": self.seed}
-        unknown = set(changes) - set(data)
-        if unknown:
-            raise TypeError(f"RunSpec.replace: unknown field(s) {sorted(unknown)}")
-        data.update(changes)
-        return RunSpec(**data)
-
-    def describe(self) -> str:
-        """One line for messages: method, seed, parameters and the system's parameters."""
-        system = self.system
-        species = system["species"]
-        parts = [self.method]
-        if self.method != "theory":
-            parts.append(f"seed={self.seed}")
-        parts += [f"{name}={value}" for name, value in sorted(self.parameters.items())]
-        parts.append(f"dim={system['dim']} phi={system['phi']:g}")
-        parts.append("m=" + ",".join(f"{entry['mass']:g}" for entry in species))
-        parts.append("sigma=" + ",".join(f"{entry['diameter']:g}" for entry in species))
-        parts.append("x=" + ",".join(f"{entry['fraction']:g}" for entry in species))
-        parts.append(f"alpha={_short(system['collisions']['alpha'])} delta={_short(system['collisions']['delta'])}")
-        return " ".join(parts)
-
-
-def _short(matrix: Any) -> str:
-    if isinstance(matrix, list):
-        return "[" + ";".join(",".join(f"{v:g}" for v in row) for row in matrix) + "]"
-    return f"{matrix:g}"
-
-
 # -- files -----------------------------------------------------------------------------------
-
-
-def _fsync_directory(path: Path) -> None:
-    if os.name != "posix":
-        return
-    descriptor = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(descriptor)
-    finally:
-        os.close(descriptor)
 
 
 def write_json(path: Path, data: Any) -> None:
@@ -314,13 +82,7 @@ def write_json(path: Path, data: Any) -> None:
 
 
 def _write_json_atomically(path: Path, data: Any) -> None:
-    temporary = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}")
-    try:
-        write_json(temporary, data)
-        os.replace(temporary, path)
-    finally:
-        if temporary.exists():
-            temporary.unlink()
+    write_atomically(path, json.dumps(_jsonable(data), indent=2, allow_nan=False) + "\n")
 
 
 def _now() -> str:
@@ -360,7 +122,7 @@ def _relative_to(value: Any, run_dir: Path) -> Any:
 
 
 def simulation_record(result, run_dir: Optional[Path] = None, outputs: Optional[Dict[str, str]] = None) -> dict:
-    """The small result dict of a :class:`deltamix.results.SimulationResult`:
+    """The small result dict of a :class:`deltamix.engines.results.SimulationResult`:
     ``to_dict(include_series=False)`` without the values of more than :data:`LARGE_VALUE_SIZE`
     numbers, and with paths into ``run_dir`` made relative to it. With ``run_dir``, the time
     series goes to ``series.json`` and those large values to
@@ -412,12 +174,12 @@ class StoredRun:
         return path
 
     def series(self) -> dict:
-        """The time series a simulation stored (``TimeSeries.to_dict()`` of :mod:`deltamix.results`)."""
+        """The time series a simulation stored (``TimeSeries.to_dict()`` of :mod:`deltamix.engines.results`)."""
         return json.loads(self.output(SERIES_FILE).read_text())
 
     def simulation(self):
-        """The :class:`deltamix.results.SimulationResult` of a DSMC or MD run, time series included."""
-        from .results import SimulationResult
+        """The :class:`deltamix.engines.results.SimulationResult` of a DSMC or MD run, time series included."""
+        from ..engines.results import SimulationResult
 
         if self.spec.method not in ("dsmc", "md"):
             raise ValueError(f"run {self.key} is a {self.spec.method!r} run, not a simulation")
@@ -470,7 +232,7 @@ class PendingRun:
             "files": sorted(files),
         }
         write_json(self.path / "metadata.json", metadata)
-        _fsync_directory(self.path)
+        fsync_directory(self.path)
         target = self.store.path / self.key
         try:
             os.rename(self.path, target)
@@ -480,7 +242,7 @@ class PendingRun:
                 self.committed = False
                 return False
             raise
-        _fsync_directory(self.store.path)
+        fsync_directory(self.store.path)
         self.committed = True
         self.store.clear_failure(self.spec)
         return True
@@ -558,7 +320,7 @@ class ResultsStore:
         )
 
     def load_simulation(self, spec_or_key: Union[RunSpec, str]):
-        """The full :class:`deltamix.results.SimulationResult` of a stored DSMC or MD run."""
+        """The full :class:`deltamix.engines.results.SimulationResult` of a stored DSMC or MD run."""
         return self.load_run(spec_or_key).simulation()
 
     def keys(self) -> List[str]:
@@ -591,7 +353,7 @@ class ResultsStore:
     def save(self, spec: RunSpec, result: Any, *, files: Optional[Mapping[str, Union[str, os.PathLike]]] = None,
              wall_seconds: Optional[float] = None) -> bool:
         """Stores a result computed elsewhere: a result dict, a theory steady state (anything
-        with ``to_dict()``) or a :class:`deltamix.results.SimulationResult` (its time series and
+        with ``to_dict()``) or a :class:`deltamix.engines.results.SimulationResult` (its time series and
         large values go to their files, as in a sweep). ``files`` maps output names in the run
         directory to existing files, which are copied in. Returns False (and changes nothing)
         when the run is already stored."""
@@ -840,11 +602,16 @@ def _scalar(value: Any) -> Any:
 
 
 class RunTable:
-    """A tidy table: one row (a dict) per run, ``columns`` the union of the rows' columns (in
-    the order given, else first seen); a run without a column has None there.
+    """A tidy table: one row per run, ``columns`` the union of the rows' columns (in the order
+    given, else first seen); a run without a column has None there. It is a pandas DataFrame
+    (:attr:`frame`, object columns holding the values as stored: int, float, bool, str or None)
+    behind the few accessors the sweeps use; :meth:`to_pandas` gives it with inferred dtypes
+    (missing values NaN/NA) for analysis.
 
-    ``table[i]`` is a row, ``table["T_star"]`` a column as a numpy array (float with NaN for
-    missing numbers, object for text), ``table.where(method="dsmc")`` the matching rows.
+    ``table[i]`` is a row (a dict), ``table["T_star"]`` a column as a numpy array (float with
+    NaN for missing numbers, object for text), ``table.where(method="dsmc")`` the matching rows.
+    (A class around the frame, not the frame itself: its callers index rows by position, read
+    ``columns`` as a list and need None, not NaN, for a missing value.)
     """
 
     def __init__(self, rows: Sequence[Mapping[str, Any]], columns: Optional[Sequence[str]] = None):
@@ -854,11 +621,26 @@ class RunTable:
                 for name in row:
                     seen.setdefault(name, None)
             columns = list(seen)
-        self.columns: List[str] = list(columns)
-        self.rows: List[Dict[str, Any]] = [{name: row.get(name) for name in self.columns} for row in rows]
+        columns = list(columns)
+        self.frame = pandas().DataFrame({name: pandas().Series([row.get(name) for row in rows], dtype=object)
+                                         for name in columns}, columns=columns)
+
+    @classmethod
+    def _of_frame(cls, frame) -> "RunTable":
+        table = cls.__new__(cls)
+        table.frame = frame.reset_index(drop=True)
+        return table
+
+    @property
+    def columns(self) -> List[str]:
+        return list(self.frame.columns)
+
+    @property
+    def rows(self) -> List[Dict[str, Any]]:
+        return [dict(zip(self.frame.columns, values)) for values in self.frame.itertuples(index=False, name=None)]
 
     def __len__(self) -> int:
-        return len(self.rows)
+        return len(self.frame)
 
     def __iter__(self) -> Iterator[Dict[str, Any]]:
         return iter(self.rows)
@@ -866,35 +648,39 @@ class RunTable:
     def __getitem__(self, item: Union[int, str]):
         if isinstance(item, str):
             return self.column(item)
-        return self.rows[item]
+        return dict(zip(self.frame.columns, self.frame.iloc[item].tolist()))
 
     def __repr__(self) -> str:
-        return f"RunTable({len(self.rows)} rows × {len(self.columns)} columns)"
+        return f"RunTable({len(self.frame)} rows × {len(self.frame.columns)} columns)"
 
     def column(self, name: str) -> np.ndarray:
-        if name not in self.columns:
+        if name not in self.frame.columns:
             raise KeyError(f"no column {name!r} (columns: {', '.join(self.columns)})")
-        values = [row[name] for row in self.rows]
+        values = self.frame[name].tolist()
         if all(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in values):
             return np.array([np.nan if v is None else float(v) for v in values], dtype=float)
         return np.array(values, dtype=object)
 
     def where(self, **criteria) -> "RunTable":
         """Rows whose columns equal the given values, e.g. ``where(method="dsmc", dim=2)``."""
-        return RunTable([row for row in self.rows if all(row.get(k) == v for k, v in criteria.items())], self.columns)
+        keep = np.ones(len(self.frame), dtype=bool)
+        for name, value in criteria.items():
+            cells = self.frame[name].tolist() if name in self.frame.columns else [None] * len(self.frame)
+            keep &= np.array([cell == value for cell in cells], dtype=bool)
+        return RunTable._of_frame(self.frame[keep])
+
+    def to_pandas(self):
+        """A copy of the table as a pandas DataFrame with inferred dtypes (missing values NaN/NA)."""
+        return self.frame.infer_objects()
 
     def to_csv(self, path: Union[str, os.PathLike]) -> Path:
         """Writes the table as CSV (header row of column names; empty cells for missing values;
-        floats in full precision) and returns the path. Written to a temporary file, then renamed."""
+        floats in full precision, ``repr``) and returns the path, atomically. The bytes are those
+        of :func:`csv.writer` (CRLF line ends, minimal quoting), as before pandas wrote them."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        with open(temporary, "w", newline="", encoding="utf-8") as handle:
-            writer = csv.writer(handle)
-            writer.writerow(self.columns)
-            for row in self.rows:
-                writer.writerow(["" if row[name] is None else _csv_cell(row[name]) for name in self.columns])
-        os.replace(temporary, path)
+        with atomic_open(path, "w", newline="") as handle:
+            self.frame.to_csv(handle, index=False, na_rep="", lineterminator="\r\n")
         return path
 
     def to_parquet(self, path: Union[str, os.PathLike]) -> Path:
@@ -906,10 +692,10 @@ class RunTable:
 
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
+        # From the rows, not the object frame: pyarrow infers each column's type from the values.
         table = pyarrow.Table.from_pylist(self.rows)
-        temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        pyarrow.parquet.write_table(table, temporary)
-        os.replace(temporary, path)
+        with atomic_path(path) as temporary:
+            pyarrow.parquet.write_table(table, temporary)
         return path
 
     def export(self, stem: Union[str, os.PathLike]) -> List[Path]:
@@ -921,10 +707,12 @@ class RunTable:
         return written
 
 
-def _csv_cell(value: Any) -> str:
-    if isinstance(value, float):
-        return repr(value)
-    return str(value)
+def pandas():
+    """The pandas module, imported on first use (it takes a good part of a second, and most
+    commands never build a table)."""
+    import pandas
+
+    return pandas
 
 
 def parquet_available() -> bool:
@@ -935,22 +723,16 @@ def parquet_available() -> bool:
     return True
 
 
+def _exact_floats() -> dict:
+    """pandas < 3 parses floats exactly only when asked; pandas 3 always does, and deprecates the option."""
+    return {"float_precision": "round_trip"} if int(pandas().__version__.split(".")[0]) < 3 else {}
+
+
 def read_csv(path: Union[str, os.PathLike]) -> RunTable:
-    """Reads a table written by :meth:`RunTable.to_csv`: numbers back to int/float, ``True``/``False``
-    to bool, empty cells to None, anything else kept as text."""
-    with open(path, newline="", encoding="utf-8") as handle:
-        rows = list(csv.DictReader(handle))
-    return RunTable([{name: _parse_cell(value) for name, value in row.items()} for row in rows])
-
-
-def _parse_cell(text: str) -> Any:
-    if text == "":
-        return None
-    if text in ("True", "False"):
-        return text == "True"
-    for kind in (int, float):
-        try:
-            return kind(text)
-        except ValueError:
-            pass
-    return text
+    """Reads a table written by :meth:`RunTable.to_csv` (pandas, one type per column): integer
+    columns back to int, the others to float, ``True``/``False`` to bool, empty cells to None,
+    anything else kept as text; floats exactly (round-trip parsing)."""
+    frame = pandas().read_csv(path, keep_default_na=False, na_values=[""], **_exact_floats(),
+                              dtype_backend="numpy_nullable", encoding="utf-8")
+    frame = frame.astype(object)
+    return RunTable._of_frame(frame.where(frame.notna(), None))
