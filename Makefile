@@ -1,7 +1,9 @@
 # The two commands of a fresh machine (see README):
 #   make reproduce   install deltamix and regenerate the paper's figures into results/
 #   make test        install deltamix with its test extras and run every test (Rust and Python)
-# Both install into the active virtual environment, or into a project one (.venv) made on
+#   make docs        install deltamix with its docs extras and build the documentation (Sphinx,
+#                    warnings as errors) into docs/_build/html
+# All install into the active virtual environment, or into a project one (.venv) made on
 # first use, so that they work where the system Python refuses `pip install` (PEP 668).
 VENV ?= .venv
 ifdef VIRTUAL_ENV
@@ -22,6 +24,9 @@ install: $(if $(VIRTUAL_ENV),,$(VENV)/bin/python)
 install-test: $(if $(VIRTUAL_ENV),,$(VENV)/bin/python)
 	$(PYTHON) -m pip install ".[test]"
 
+install-docs: $(if $(VIRTUAL_ENV),,$(VENV)/bin/python)
+	$(PYTHON) -m pip install ".[docs]"
+
 reproduce: install
 	$(PYTHON) -m deltamix reproduce --out results
 
@@ -35,3 +40,6 @@ validation: install-test
 bench: install
 	$(PYTHON) bench/bench_theory.py
 	$(PYTHON) bench/bench_sonine.py
+
+docs: install-docs
+	$(PYTHON) -m sphinx -W --keep-going -b html docs docs/_build/html

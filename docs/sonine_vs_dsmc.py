@@ -222,7 +222,7 @@ def main(argv=None) -> int:
         table = theory_table(rows)
         print(table)
         if args.out:
-            Path(args.out).write_text(table + "\n")
+            Path(args.out).write_text(TITLE + table + "\n")
         return 0
     cache = Path(args.cache)
 
@@ -242,10 +242,14 @@ def main(argv=None) -> int:
     text = header + table + "\n" + summary(rows, failures)
     print(text)
     if args.out:
-        Path(args.out).write_text(text + "\n")
+        Path(args.out).write_text(TITLE + text + "\n")
     for case, alpha, checks in failures[args.check]:
         print(f"check failed ({args.check}): {case}, α = {alpha}: {', '.join(checks)}", file=sys.stderr)
     return 1 if failures[args.check] else 0
+
+
+# The written file is a page of the documentation (docs/index.md): it needs a title.
+TITLE = "# The Sonine approximations against DSMC\n\n"
 
 
 if __name__ == "__main__":
