@@ -31,7 +31,10 @@ from pathlib import Path
 import numpy as np
 
 from deltamix import theory
-from deltamix.reproduce import case_one, case_three, case_two
+try:
+    from deltamix.paper.cases import case_one, case_three, case_two
+except ImportError:  # the layout before issue 17; remove once deltamix.paper is merged
+    from deltamix.reproduce import case_one, case_three, case_two
 
 ALPHAS = (0.9, 0.7, 0.5, 0.4)
 KURTOSIS_TOLERANCE = 0.02
