@@ -58,9 +58,15 @@ _PRE_MERGE_MODULES = {
     "deltamix.theory": ["deltamix.theory", "deltamix.sonine"],
     "deltamix.engines.dsmc": ["deltamix.dsmc"],
     "deltamix.engines.md": ["deltamix.md"],
-    "deltamix.engines.results": ["deltamix.results", "deltamix.analysis"],
+    "deltamix.engines.results": ["deltamix.results"],
+    "deltamix.engines.statistics": ["deltamix.analysis"],
     "deltamix.sweeps": ["deltamix.sweep", "deltamix.store"],
-    "deltamix.paper": ["deltamix.paper", "deltamix.reproduce", "deltamix.report"],
+    "deltamix.paper": ["deltamix.paper"],
+    "deltamix.paper.cases": [],
+    "deltamix.paper.figures": [],
+    "deltamix.paper.quoted": [],
+    "deltamix.paper.report": ["deltamix.report"],
+    "deltamix.paper.reproduce": ["deltamix.reproduce"],
 }
 
 
@@ -77,6 +83,8 @@ def _point_at_current_modules(app, docname, source):
 
     def replace(match):
         modules = _PRE_MERGE_MODULES.get(match.group(1), [match.group(1)])
+        if not modules:  # nothing holds this part yet: a note instead of an import error
+            return f"({match.group(1)} arrives with the layout of issue 17.)\n"
         return "\n".join(f".. automodule:: {name}\n{match.group(2)}" for name in modules)
 
     source[0] = re.sub(r"^\.\. automodule:: (\S+)\n((?:   :[^\n]*\n)*)", replace, source[0], flags=re.M)
