@@ -31,7 +31,10 @@ from pathlib import Path
 import numpy as np
 
 from deltamix import theory
-from deltamix.reproduce import case_one, case_three, case_two
+try:
+    from deltamix.paper.cases import case_one, case_three, case_two
+except ImportError:  # the layout before issue 17; remove once deltamix.paper is merged
+    from deltamix.reproduce import case_one, case_three, case_two
 
 ALPHAS = (0.9, 0.7, 0.5, 0.4)
 KURTOSIS_TOLERANCE = 0.02
@@ -222,7 +225,7 @@ def main(argv=None) -> int:
         table = theory_table(rows)
         print(table)
         if args.out:
-            Path(args.out).write_text(table + "\n")
+            Path(args.out).write_text(TITLE + table + "\n")
         return 0
     cache = Path(args.cache)
 
@@ -242,10 +245,14 @@ def main(argv=None) -> int:
     text = header + table + "\n" + summary(rows, failures)
     print(text)
     if args.out:
-        Path(args.out).write_text(text + "\n")
+        Path(args.out).write_text(TITLE + text + "\n")
     for case, alpha, checks in failures[args.check]:
         print(f"check failed ({args.check}): {case}, α = {alpha}: {', '.join(checks)}", file=sys.stderr)
     return 1 if failures[args.check] else 0
+
+
+# The written file is a page of the documentation (docs/index.md): it needs a title.
+TITLE = "# The Sonine approximations against DSMC\n\n"
 
 
 if __name__ == "__main__":
