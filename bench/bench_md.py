@@ -37,7 +37,7 @@ MELT = 20.0
 ANCHORS_3D = {0.1: (0.48, 0.54), 0.3: (0.42, 0.48), 0.45: (0.68, 0.80)}
 
 
-def measure(dim: int, phi: float, n: int, model: str, neighbour_shell: float = -1.0) -> dict:
+def measure(dim: int, phi: float, n: int, model: str, neighbour_shell: "float | None" = None) -> dict:
     alpha, delta = (1.0, 0.0) if model == "elastic" else (0.9, 1.0)
     system = System([1.0], [1.0], [1.0], dim=dim, phi=phi, alpha=alpha, delta=delta)
     args = system.core_arguments()
@@ -67,7 +67,7 @@ def main() -> None:
     parser.add_argument("--dims", type=int, nargs="+", default=[2, 3])
     parser.add_argument("--sizes", type=int, nargs="+")
     parser.add_argument("--models", nargs="+", default=["elastic", "delta"], choices=["elastic", "delta"])
-    parser.add_argument("--neighbour-shell", type=float, default=-1.0,
+    parser.add_argument("--neighbour-shell", type=float, default=None,
                         help="neighbour-list shell in units of sigma (0: cells; default: automatic)")
     options = parser.parse_args()
     sizes = options.sizes or ([1000, 10_000] if options.quick else [1000, 10_000, 100_000, 1_000_000])

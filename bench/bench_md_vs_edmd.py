@@ -285,7 +285,7 @@ def deltamix_engine(phi: float, n: int) -> MdSimulation:
     return MdSimulation(
         args["dim"], args["masses"], args["diameters"], args["fractions"], args["phi"], args["alpha"], args["delta"],
         args["chi"], n, seed=1, temperature=_default_temperature(system), sample_interval=1e300,
-        melt_collisions_per_particle=MELT if phi > 0.30 else 2.0, gr_every=0, neighbour_shell=-1.0,
+        melt_collisions_per_particle=MELT if phi > 0.30 else 2.0, gr_every=0,
     )
 
 
@@ -324,7 +324,7 @@ def prepare_state(phi: float, n: int, mode: str, sph: Path) -> dict:
         f.write(f"{n}\n{box:.17g} {box:.17g} {box:.17g}\n")
         np.savetxt(f, positions[order], fmt="a %.17g %.17g %.17g 0.5")
     return {
-        "snapshot": engine.to_bytes() if mode != "none" else None, "equilibration_per_particle": per_particle,
+        "snapshot": engine.checkpoint("") if mode != "none" else None, "equilibration_per_particle": per_particle,
         "equilibration_frequency": frequency, "box": box, "min_distance_ratio": closest,
     }
 
@@ -335,7 +335,7 @@ def measure_deltamix(state: dict, phi: float, n: int) -> dict:
     if state["snapshot"] is None:
         figure = measure(DIM, phi, n, "elastic")
         return {"rate": figure["rate"], "events_per_collision": figure["events_per_collision"], "frequency": float("nan")}
-    engine = MdSimulation.from_bytes(state["snapshot"])
+    engine = MdSimulation.restore(state["snapshot"])[0]
     engine.run(collisions=2 * n)
     count = max(2 * n, 300_000)
     events, c0, t0 = engine.events, engine.collisions, engine.time
