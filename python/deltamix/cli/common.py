@@ -83,15 +83,38 @@ def positive_float():
 
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     """The arguments every simulation command starts with:
-    ``SYSTEM.toml --particles N --collisions-per-particle C [--seed S] [--json]``."""
-    parser.add_argument("system", metavar="SYSTEM.toml")
-    parser.add_argument("--particles", type=positive_int(2), required=True, metavar="N",
-                        help="number of simulated particles (>= 2)")
+    ``SYSTEM.toml --particles N --collisions-per-particle C [--seed S] [--json]``, and
+    ``--checkpoint FILE``, ``--resume FILE``. A resumed run takes its system and N from the
+    checkpoint, so SYSTEM and --particles may then be left out (given, they must match)."""
+    parser.add_argument("system", metavar="SYSTEM.toml", nargs="?",
+                        help="the system file (not needed with --resume)")
+    parser.add_argument("--particles", type=positive_int(2), metavar="N",
+                        help="number of simulated particles (>= 2; not needed with --resume)")
     parser.add_argument("--collisions-per-particle", type=positive_float(), required=True, metavar="C",
                         help="run length: each particle takes part in C collisions on average, C·N/2 in all (> 0)")
     parser.add_argument("--seed", type=positive_int(0), default=0, metavar="S",
                         help="random seed (>= 0, default 0)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
+    parser.add_argument("--checkpoint", metavar="FILE", help="write the complete state at the end and on Ctrl-C")
+    parser.add_argument("--resume", metavar="FILE",
+                        help="continue this checkpoint's run for C more collisions per particle")
+
+
+def run_inputs(args) -> "tuple[System | None, int | None]":
+    """The system and N of a simulation command: from SYSTEM and --particles, which a resumed
+    run may leave out (the checkpoint has them); refused in one line when a fresh run lacks them,
+    or when a file named by --resume or --checkpoint cannot be there."""
+    if args.resume is not None and not Path(args.resume).is_file():
+        raise UsageError(f"--resume: no such file: {args.resume}")
+    if args.checkpoint is not None and not Path(args.checkpoint).resolve().parent.is_dir():
+        raise UsageError(f"--checkpoint: directory does not exist: {Path(args.checkpoint).resolve().parent}")
+    if args.resume is None:
+        if args.system is None:
+            raise UsageError("SYSTEM.toml: required (or --resume FILE to continue a checkpoint)")
+        if args.particles is None:
+            raise UsageError("--particles: required (an integer >= 2), unless --resume FILE continues a checkpoint")
+    system = load_system(args.system) if args.system is not None else None
+    return system, args.particles
 
 
 def run_simulation(args, simulate: Callable[[], "SimulationResult"],

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .. import __version__
-from .common import UsageError, add_run_arguments, load_system, positive_float, run_simulation
+from .common import UsageError, add_run_arguments, positive_float, run_inputs, run_simulation
 
 if TYPE_CHECKING:
     from ..engines.results import SimulationResult
@@ -24,8 +24,6 @@ def add_command(commands) -> None:
     parser.add_argument("--snapshots", metavar="FILE.gsd", help="GSD trajectory (OVITO reads it)")
     parser.add_argument("--snapshot-every", metavar="C", type=positive_float(),
                         help="a frame every C collisions per particle (default: first and last)")
-    parser.add_argument("--checkpoint", metavar="FILE", help="write the complete state at the end and on Ctrl-C")
-    parser.add_argument("--resume", metavar="FILE", help="continue this checkpoint for C more collisions per particle")
     parser.add_argument("--gij", metavar="FILE.csv", help="write g_ij(r) (all and approaching pairs) over the averaged window")
     parser.set_defaults(handler=command_md)
 
@@ -78,14 +76,12 @@ def command_md(args) -> int:
     from ..engines.md import run  # here, not at the top: `import deltamix.cli` loads no engine
     from ..engines.progress import CollisionProgress
 
-    system = load_system(args.system)
-    if system.phi <= 0:
+    system, particles = run_inputs(args)
+    if system is not None and system.phi <= 0:
         raise UsageError(f"{args.system}: phi: MD needs a solid fraction > 0 (the box size follows from it), got {system.phi!r}")
     if args.snapshot_every is not None and args.snapshots is None:
         raise UsageError("--snapshot-every: needs --snapshots FILE.gsd")
-    if args.resume is not None and not Path(args.resume).is_file():
-        raise UsageError(f"--resume: no such file: {args.resume}")
-    for option, path in (("--checkpoint", args.checkpoint), ("--snapshots", args.snapshots), ("--gij", args.gij)):
+    for option, path in (("--snapshots", args.snapshots), ("--gij", args.gij)):
         if path is not None and not Path(path).resolve().parent.is_dir():
             raise UsageError(f"{option}: directory does not exist: {Path(path).resolve().parent}")
 
@@ -93,7 +89,7 @@ def command_md(args) -> int:
         progress = CollisionProgress("md")
         try:
             return run(
-                system, args.particles, args.collisions_per_particle, args.seed,
+                system, particles, args.collisions_per_particle, args.seed,
                 snapshots=args.snapshots, snapshot_every=args.snapshot_every, checkpoint=args.checkpoint,
                 resume=args.resume, gij=args.gij, progress=progress,
             )

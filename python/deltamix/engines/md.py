@@ -538,8 +538,8 @@ class Simulation:
 
 
 def run(
-    system: System,
-    particles: int,
+    system: Optional[System],
+    particles: Optional[int],
     collisions_per_particle: float,
     seed: int = 0,
     *,
@@ -554,8 +554,9 @@ def run(
     """Runs MD of ``system`` for ``collisions_per_particle`` (``C``: ``C·N/2`` pair collisions)
     and returns the :class:`SimulationResult` (``method = "md"``).
 
-    ``resume``: continue the checkpoint instead of starting anew (``system`` must equal the
-    checkpoint's, ``particles`` its N; ``seed`` and ``options`` are those of the checkpoint);
+    ``resume``: continue the checkpoint instead of starting anew (the system and N are the
+    checkpoint's: ``system`` and ``particles`` may be None, and where given must equal them;
+    ``seed`` and ``options`` are those of the checkpoint);
     ``C`` more collisions per particle are run. ``checkpoint``: written (atomically) at the end,
     and on Ctrl-C, after which the interrupted result is returned (``interrupted = True``).
     ``snapshots``: a GSD file, a frame every ``snapshot_every`` collisions per particle (default:
@@ -570,12 +571,15 @@ def run(
         raise ValueError(f"snapshot_every: must be > 0 collisions per particle, got {snapshot_every!r}")
     if resume is not None:
         simulation = Simulation.load_checkpoint(resume)
-        if simulation.system != system:
+        if system is not None and simulation.system != system:
             raise ValueError(f"resume: the checkpoint {resume} holds a different system than the one given")
-        if simulation.particles != particles:
+        if particles is not None and simulation.particles != particles:
             raise ValueError(f"particles: the checkpoint {resume} has N = {simulation.particles}, got {particles}")
+        particles = simulation.particles
         simulation.interrupted = False
     else:
+        if system is None or particles is None:
+            raise ValueError("system, particles: both are needed unless a run is resumed from a checkpoint")
         simulation = Simulation(system, particles, seed=seed, **options)
     total = int(round(collisions_per_particle * particles / 2.0))
     chunk = max(1, total // 100)
