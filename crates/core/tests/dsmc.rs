@@ -223,3 +223,60 @@ fn histograms_count_every_particle_of_every_histogram_sample() {
     }
     assert_eq!(histograms.edges.len(), 61);
 }
+
+/// A ternary mixture with unequal χ_ij, α_ij and Δ_ij (the checkpoint and stream tests).
+fn ternary(dim: usize) -> Mixture {
+    Mixture::new(
+        dim,
+        vec![1.0, 3.0, 0.4],
+        vec![1.0, 1.7, 0.6],
+        vec![0.3, 0.3, 0.4],
+        0.05,
+        vec![0.7, 0.8, 0.9, 0.8, 0.6, 0.75, 0.9, 0.75, 0.95],
+        vec![1.0, 0.5, 0.2, 0.5, 0.8, 0.3, 0.2, 0.3, 0.0],
+        vec![1.1, 1.2, 1.05, 1.2, 1.3, 1.15, 1.05, 1.15, 1.02],
+    )
+    .unwrap()
+}
+
+/// A hash of every bit of what a run reports: velocities, time, counters, samples, histograms.
+fn fingerprint(dsmc: &Dsmc) -> u64 {
+    let mut hash = 0xcbf2_9ce4_8422_2325u64;
+    let mut add = |word: u64| hash = (hash ^ word).wrapping_mul(0x100_0000_01b3);
+    dsmc.velocities_flat().iter().for_each(|v| add(v.to_bits()));
+    add(dsmc.time().to_bits());
+    add(dsmc.total_collisions());
+    add(dsmc.candidates());
+    add(dsmc.selection_trials());
+    dsmc.collisions().iter().for_each(|&c| add(c));
+    let samples = dsmc.samples();
+    samples.time.iter().chain(&samples.partial_temperatures).chain(&samples.kurtosis).for_each(|v| add(v.to_bits()));
+    samples.collisions.iter().for_each(|&c| add(c));
+    let histograms = dsmc.speed_histograms();
+    histograms.counts.iter().chain(&histograms.overflow).for_each(|&c| add(c));
+    add(histograms.samples);
+    hash
+}
+
+/// The stream of a seed is fixed: these fingerprints were taken before the engine was split
+/// into files (issue 17), and no change of the code may alter them.
+#[test]
+fn the_stream_of_a_seed_is_the_one_recorded() {
+    let cases: [(Mixture, Vec<f64>); 3] = [
+        (binary(2, [0.5, 1.0], [2.0, 1.0], 0.0, 0.7, 1.0, [1.0; 3]), vec![6.0, 6.3]),
+        (binary(3, [0.5, 1.0], [2.0, 1.0], 0.1, 0.8, 0.5, [1.3, 1.2, 1.1]), vec![0.4, 0.9]),
+        (ternary(3), vec![1.0, 2.0, 0.5]),
+    ];
+    let mut found = Vec::new();
+    for (mixture, temperatures) in cases {
+        let mut setup = config(2500, 17, temperatures, 0.02);
+        setup.histogram_from_collisions = 20_000;
+        let mut dsmc = Dsmc::new(&mixture, &setup).unwrap();
+        dsmc.advance(50_000, f64::INFINITY);
+        found.push(fingerprint(&dsmc));
+    }
+    eprintln!("fingerprints: {found:#018x?}");
+    assert_eq!(found, RECORDED_FINGERPRINTS);
+}
+
+const RECORDED_FINGERPRINTS: [u64; 3] = [0x36db_072e_c70f_5ee4, 0x7204_a846_56b3_6183, 0xc701_8307_dbc6_4c26];
