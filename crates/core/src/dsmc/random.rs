@@ -3,6 +3,8 @@
 //! runs on every platform. The platform `ln`/`exp`/`cos` of libm are deliberately not used.
 
 use rand::Rng;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
 
 /// `2^-53`.
 const TWO_POW_M53: f64 = 1.0 / 9_007_199_254_740_992.0;
@@ -155,7 +157,7 @@ const HEMISPHERE_WORDS: usize = 64;
 /// in five) then costs no mispredicted branch, and the square root is off the collision's
 /// dependency chain. The points are the same as drawn one by one from the same words; which
 /// words they take depends only on the sequence of draws, so runs stay reproducible.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct HemispherePoints {
     points: Vec<[f64; 3]>,
     next: usize,
@@ -169,6 +171,11 @@ impl Default for HemispherePoints {
 }
 
 impl HemispherePoints {
+    /// Whether the block is one [`HemispherePoints::take`] can use (a restored one may not be).
+    pub fn is_consistent(&self) -> bool {
+        self.points.len() == HEMISPHERE_WORDS && self.next <= self.len && self.len <= HEMISPHERE_WORDS
+    }
+
     /// The next point, refilling from `rng` when the block is used up.
     #[inline(always)]
     pub fn take<R: Rng>(&mut self, rng: &mut R) -> [f64; 3] {
@@ -245,6 +252,43 @@ fn hemisphere_about<const D: usize>(g: &[f64; D], g_norm: f64, x: f64, y: f64, z
     s_hat[1] = y + gy * along;
     s_hat[D - 1] = (z * gz - 1.0f64.copysign(gz) * p) * (q * l_plus);
     s_hat
+}
+
+/// `2³² mod n`: Lemire's multiply-shift `⌊word·n/2³²⌋` is exactly uniform on `0..n` when
+/// the words whose low product half is below this are rejected (0 for n = 0).
+pub(super) fn lemire_threshold(n: u32) -> u32 {
+    if n == 0 {
+        0
+    } else {
+        n.wrapping_neg() % n
+    }
+}
+
+/// [`draw_index`] with its rejection threshold precomputed (`lemire_threshold(n)`): the same
+/// index from the same words.
+#[inline(always)]
+pub(super) fn draw_index_below(rng: &mut Xoshiro256PlusPlus, first: u32, n: u32, threshold: u32) -> usize {
+    debug_assert_eq!(threshold, lemire_threshold(n));
+    let mut word = first;
+    loop {
+        let product = word as u64 * n as u64;
+        if product as u32 >= threshold {
+            return (product >> 32) as usize;
+        }
+        word = (rng.next_u64() >> 32) as u32;
+    }
+}
+
+/// A uniform index in `0..n` (exactly), from the 32-bit halves of fresh words as needed.
+#[inline(always)]
+pub(super) fn draw_index(rng: &mut Xoshiro256PlusPlus, first: u32, n: u32) -> usize {
+    let mut word = first;
+    loop {
+        if let Some(k) = uniform_index_32(word, n) {
+            return k as usize;
+        }
+        word = (rng.next_u64() >> 32) as u32;
+    }
 }
 
 #[cfg(test)]
