@@ -280,3 +280,109 @@ fn the_stream_of_a_seed_is_the_one_recorded() {
 }
 
 const RECORDED_FINGERPRINTS: [u64; 3] = [0x36db_072e_c70f_5ee4, 0x7204_a846_56b3_6183, 0xc701_8307_dbc6_4c26];
+
+/// The set-ups of the checkpoint tests: d = 2 and d = 3 binaries, and a ternary mixture.
+fn checkpoint_cases() -> Vec<(&'static str, Mixture, DsmcConfig)> {
+    let mut cases = vec![
+        ("d=2", binary(2, [0.5, 1.0], [2.0, 1.0], 0.0, 0.7, 1.0, [1.0; 3]), config(1500, 21, vec![6.0, 6.3], 0.02)),
+        ("d=3", binary(3, [0.5, 1.0], [2.0, 1.0], 0.1, 0.8, 0.5, [1.3, 1.2, 1.1]), config(1500, 22, vec![0.4, 0.9], 0.02)),
+        ("ternary d=3", ternary(3), config(1500, 23, vec![1.0, 2.0, 0.5], 0.02)),
+        ("ternary d=2", ternary(2), config(1500, 24, vec![1.0, 2.0, 0.5], 0.02)),
+    ];
+    for case in &mut cases {
+        case.2.histogram_from_collisions = 10_000;
+    }
+    cases
+}
+
+/// C1 + C2 collisions in one go equal C1, a checkpoint, a restore and C2 more: velocities, time,
+/// counters, samples, histograms and the whole state, bit for bit — with the checkpoint taken
+/// inside a batch of candidates, after samples were taken and not, and by a time limit.
+#[test]
+fn a_run_resumed_from_a_checkpoint_is_the_run_never_stopped() {
+    for (name, mixture, setup) in checkpoint_cases() {
+        let total = 40_000;
+        let mut whole = Dsmc::new(&mixture, &setup).unwrap();
+        whole.advance(total, f64::INFINITY);
+        for first in [1, 7_777, 20_001] {
+            let mut part = Dsmc::new(&mixture, &setup).unwrap();
+            part.advance(first, f64::INFINITY);
+            let ahead = part.candidates_drawn_ahead();
+            if first > 1 {
+                assert!(ahead % 64 != 0, "{name}: the checkpoint at {first} should fall inside a batch ({ahead} ahead)");
+            }
+            let bytes = part.checkpoint("{\"note\": \"metadata\"}");
+            let (mut resumed, metadata) = Dsmc::restore(&bytes).unwrap();
+            assert_eq!(metadata, "{\"note\": \"metadata\"}");
+            assert!(resumed.same_state(&part), "{name}: the restored state differs");
+            assert_eq!(resumed.candidates_drawn_ahead(), ahead);
+            // A checkpoint of the restored engine is the same bytes.
+            assert_eq!(resumed.checkpoint("{\"note\": \"metadata\"}"), bytes);
+            resumed.advance(total, f64::INFINITY);
+            assert_eq!(fingerprint(&resumed), fingerprint(&whole), "{name}: resumed at {first}");
+            assert!(resumed.same_state(&whole), "{name}: resumed at {first}");
+        }
+        // Cut by a time limit, the samples taken before the checkpoint, restored twice.
+        let mut part = Dsmc::new(&mixture, &setup).unwrap();
+        part.advance(total, whole.time() * 0.37);
+        let taken = part.take_samples();
+        let (mut resumed, _) = Dsmc::restore(&part.checkpoint("")).unwrap();
+        resumed.advance(total, whole.time() * 0.71);
+        let (mut resumed, _) = Dsmc::restore(&resumed.checkpoint("")).unwrap();
+        resumed.advance(total, f64::INFINITY);
+        let mut joined = taken.clone();
+        let rest = resumed.samples();
+        joined.time.extend(&rest.time);
+        joined.partial_temperatures.extend(&rest.partial_temperatures);
+        joined.kurtosis.extend(&rest.kurtosis);
+        joined.collisions.extend(&rest.collisions);
+        assert_eq!(&joined, whole.samples(), "{name}");
+        assert_eq!(resumed.velocities_flat(), whole.velocities_flat(), "{name}");
+        assert_eq!(resumed.speed_histograms(), whole.speed_histograms(), "{name}");
+        assert_eq!(resumed.time().to_bits(), whole.time().to_bits(), "{name}");
+    }
+}
+
+/// A checkpoint changed in any byte, with its checksum made right again, is refused with
+/// `Error::Checkpoint`, or restores to a state that runs: it never panics.
+#[test]
+fn a_damaged_checkpoint_with_a_valid_checksum_is_refused_or_runs_never_panics() {
+    let mut setup = config(40, 5, vec![1.0, 2.0, 0.5], 5.0);
+    // (40 particles: a refresh every 160 collisions.)
+    setup.histogram_bins = 8;
+    for dim in [2, 3] {
+        let mut dsmc = Dsmc::new(&ternary(dim), &setup).unwrap();
+        dsmc.advance(1_003, f64::INFINITY);
+        let bytes = dsmc.checkpoint("m");
+        eprintln!("d={dim}: {} bytes, {} samples", bytes.len(), dsmc.samples().len());
+        let body = bytes.len() - 4;
+        let (mut refused, mut accepted) = (0, 0);
+        for position in deltamix_core::checkpoint::MAGIC.len() + 6..body {
+            for change in [0x01u8, 0x80, 0xff] {
+                let mut damaged = bytes[..body].to_vec();
+                if change == 0xff {
+                    damaged[position] = 0xff;
+                } else {
+                    damaged[position] ^= change;
+                }
+                if damaged[position] == bytes[position] {
+                    continue;
+                }
+                let checksum = crc32fast::hash(&damaged);
+                damaged.extend_from_slice(&checksum.to_le_bytes());
+                match Dsmc::restore(&damaged) {
+                    Err(deltamix_core::Error::Checkpoint(_)) => refused += 1,
+                    Err(other) => panic!("byte {position}: not a checkpoint error: {other}"),
+                    Ok((mut restored, _)) => {
+                        accepted += 1;
+                        let done = restored.total_collisions();
+                        // Past both saved batches (128 candidates, about 45 collisions) and a refresh.
+                        restored.advance(done.saturating_add(100), f64::INFINITY);
+                    }
+                }
+            }
+        }
+        eprintln!("d={dim}: {refused} damaged checkpoints refused, {accepted} restored and run");
+        assert!(refused > 0 && accepted > 0);
+    }
+}

@@ -178,7 +178,8 @@ impl<const D: usize> DsmcEngine<D> {
         if state.velocities.len() != n * D {
             return Err(invalid(format!("{} velocity components for {n} particles", state.velocities.len())));
         }
-        if !state.velocities.iter().all(|c| c.is_finite()) {
+        // (No run comes near |v|² = 10³⁰⁰; below it, |g|² and the caps stay finite.)
+        if !state.velocities.chunks_exact(D).all(|v| v.iter().map(|c| c * c).sum::<f64>() <= 1e300) {
             return Err(invalid("a velocity is not finite".into()));
         }
         let mut velocities = vec![[0.0; D]; n];
@@ -278,7 +279,8 @@ impl<const D: usize> DsmcEngine<D> {
 
 /// Copies a saved batch into `target` after checking its first `used` candidates: their kinds
 /// exist, their particles are in their species' ranges (drawn later for excess candidates,
-/// which the batch's test marked to be re-evaluated).
+/// which the batch's test marked to be re-evaluated), their acceptance fractions and
+/// thresholds are the ones drawing gives.
 fn restore_batch(saved: BatchState, target: &mut Batch, used: usize, kinds: &[super::selection::Kind]) -> Result<()> {
     let lengths = [saved.kind.len(), saved.a.len(), saved.b.len(), saved.fraction.len(), saved.threshold.len(), saved.time.len()];
     if lengths.iter().any(|&l| l != BATCH) {
@@ -287,13 +289,21 @@ fn restore_batch(saved: BatchState, target: &mut Batch, used: usize, kinds: &[su
     for k in 0..used {
         let kind = kinds.get(saved.kind[k] as usize).ok_or_else(|| invalid("candidate kind".into()))?;
         let (a, b) = (saved.a[k], saved.b[k]);
-        let fine = if kind.excess {
-            a == UNDRAWN && b == UNDRAWN && (saved.drawn || saved.careful & (1 << k) != 0)
-        } else {
-            let (a, b) = (a as usize, b as usize);
-            (kind.start_i..kind.start_i + kind.count_i as usize).contains(&a)
-                && (kind.start_j..kind.start_j + kind.count_j as usize).contains(&b)
-        };
+        let bit = 1u64 << k;
+        let fraction = saved.fraction[k];
+        let fine = (0.0..1.0).contains(&fraction)
+            && if kind.excess {
+                a == UNDRAWN && b == UNDRAWN && (saved.drawn || saved.careful & bit != 0)
+            } else {
+                let (a, b) = (a as usize, b as usize);
+                // A candidate accepted by the batch's test and not re-tested at its turn has two
+                // particles (a = b has g = 0, which no test accepts).
+                let untested = saved.pending & bit != 0 && saved.careful & bit == 0;
+                (kind.start_i..kind.start_i + kind.count_i as usize).contains(&a)
+                    && (kind.start_j..kind.start_j + kind.count_j as usize).contains(&b)
+                    && saved.threshold[k].to_bits() == (fraction * kind.cap_sum).to_bits()
+                    && !(untested && a == b)
+            };
         if !fine {
             return Err(invalid(format!("candidate {k} of a batch")));
         }

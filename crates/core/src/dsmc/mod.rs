@@ -318,6 +318,12 @@ impl Dsmc {
         both!(self, e => e.speed_histograms())
     }
 
+    /// Candidates drawn but not yet performed: the rest of the batch being performed, and the
+    /// batch drawn ahead (a diagnostic; the tests use it to checkpoint inside a batch).
+    pub fn candidates_drawn_ahead(&self) -> usize {
+        both!(self, e => e.batch.len - e.batch.next + if e.ahead.drawn { batch::BATCH } else { 0 })
+    }
+
     /// Bytes of state per particle: velocity and tail-list position.
     pub fn bytes_per_particle(&self) -> usize {
         self.dim() * std::mem::size_of::<f64>() + std::mem::size_of::<u32>()
