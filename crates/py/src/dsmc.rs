@@ -2,12 +2,15 @@
 //! numbers and numpy arrays in and out, runs with the GIL released, Ctrl-C honoured between
 //! chunks of collisions. Everything physical lives in the core crate.
 
-use deltamix_core::dsmc::{Dsmc, DsmcConfig, Stop};
+use deltamix_core::dsmc::{
+    Dsmc, DsmcConfig, Stop, DEFAULT_HISTOGRAM_FROM_FRACTION, DEFAULT_SAMPLE_INTERVAL_MEAN_FREE_TIMES,
+};
 use deltamix_core::mixture::Mixture;
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
 
 /// A DSMC run of the homogeneous Enskog equation (see `deltamix.dsmc` for the method).
 #[pyclass(name = "Dsmc", module = "deltamix._core")]
@@ -23,11 +26,12 @@ fn shape_error(error: numpy::ndarray::ShapeError) -> PyErr {
 impl PyDsmc {
     /// Builds the initial state. The mixture arguments are those of
     /// `System.core_arguments()` (row-major s×s matrices); see `deltamix_core::dsmc::DsmcConfig`
-    /// for the rest. Raises ValueError naming the field for an impossible set-up.
+    /// for the rest (None: the engine's default, `dsmc_defaults()`). Raises ValueError naming
+    /// the field for an impossible set-up.
     #[new]
     #[pyo3(signature = (dim, masses, diameters, fractions, phi, alpha, delta, chi, particles, seed,
-                        initial_temperatures, sample_interval, histogram_bins=120, histogram_max_speed=6.0,
-                        histogram_from_collisions=0))]
+                        initial_temperatures, sample_interval, histogram_bins=None, histogram_max_speed=None,
+                        histogram_from_collisions=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         dim: usize,
@@ -42,21 +46,16 @@ impl PyDsmc {
         seed: u64,
         initial_temperatures: Vec<f64>,
         sample_interval: f64,
-        histogram_bins: usize,
-        histogram_max_speed: f64,
-        histogram_from_collisions: u64,
+        histogram_bins: Option<usize>,
+        histogram_max_speed: Option<f64>,
+        histogram_from_collisions: Option<u64>,
     ) -> PyResult<Self> {
         let mixture = Mixture::new(dim, masses, diameters, fractions, phi, alpha, delta, chi)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        let config = DsmcConfig {
-            particles,
-            seed,
-            initial_temperatures,
-            sample_interval,
-            histogram_bins,
-            histogram_max_speed,
-            histogram_from_collisions,
-        };
+        let mut config = DsmcConfig::new(particles, seed, initial_temperatures, sample_interval);
+        config.histogram_bins = histogram_bins.unwrap_or(config.histogram_bins);
+        config.histogram_max_speed = histogram_max_speed.unwrap_or(config.histogram_max_speed);
+        config.histogram_from_collisions = histogram_from_collisions.unwrap_or(config.histogram_from_collisions);
         let inner = Dsmc::new(&mixture, &config).map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(PyDsmc { inner })
     }
@@ -88,6 +87,41 @@ impl PyDsmc {
                 }
             }
         }
+    }
+
+    /// The complete state with `metadata` (any text; the Python layer stores JSON there) as
+    /// the bytes of one deltamix checkpoint.
+    fn checkpoint<'py>(&self, py: Python<'py>, metadata: &str) -> Bound<'py, PyBytes> {
+        PyBytes::new(py, &self.inner.checkpoint(metadata))
+    }
+
+    /// `(engine, metadata)` from the bytes of `checkpoint()`; continuing the engine is
+    /// bit-identical to continuing the one saved. Raises ValueError for a damaged checkpoint,
+    /// one of another engine, or one whose state is inconsistent.
+    #[staticmethod]
+    fn restore(data: &[u8]) -> PyResult<(Self, String)> {
+        let (inner, metadata) = Dsmc::restore(data).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok((PyDsmc { inner }, metadata))
+    }
+
+    /// True if both engines are in the same state, every bit of it.
+    fn same_state(&self, other: &PyDsmc) -> bool {
+        self.inner.same_state(&other.inner)
+    }
+
+    /// The configuration: particles, seed, initial_temperatures, sample_interval,
+    /// histogram_bins, histogram_max_speed, histogram_from_collisions.
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.inner.config();
+        let d = PyDict::new(py);
+        d.set_item("particles", c.particles)?;
+        d.set_item("seed", c.seed)?;
+        d.set_item("initial_temperatures", c.initial_temperatures)?;
+        d.set_item("sample_interval", c.sample_interval)?;
+        d.set_item("histogram_bins", c.histogram_bins)?;
+        d.set_item("histogram_max_speed", c.histogram_max_speed)?;
+        d.set_item("histogram_from_collisions", c.histogram_from_collisions)?;
+        Ok(d)
     }
 
     /// Total collisions done.
@@ -196,7 +230,23 @@ impl PyDsmc {
     }
 }
 
+/// Every default of the DSMC engine's configuration (`deltamix_core::dsmc::DsmcConfig`), and
+/// of the run plan the Python layer applies: `sample_interval_mean_free_times` (samples every
+/// this many mean free times of the initial state) and `histogram_from` (the histograms from
+/// this fraction of the run's collisions on).
+#[pyfunction]
+fn dsmc_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("histogram_bins", DsmcConfig::DEFAULT_HISTOGRAM_BINS)?;
+    d.set_item("histogram_max_speed", DsmcConfig::DEFAULT_HISTOGRAM_MAX_SPEED)?;
+    d.set_item("histogram_from_collisions", DsmcConfig::DEFAULT_HISTOGRAM_FROM_COLLISIONS)?;
+    d.set_item("sample_interval_mean_free_times", DEFAULT_SAMPLE_INTERVAL_MEAN_FREE_TIMES)?;
+    d.set_item("histogram_from", DEFAULT_HISTOGRAM_FROM_FRACTION)?;
+    Ok(d)
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyDsmc>()?;
+    m.add_function(wrap_pyfunction!(dsmc_defaults, m)?)?;
     Ok(())
 }
