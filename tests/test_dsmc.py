@@ -335,3 +335,138 @@ def test_a_gas_cooling_without_steady_state_stops_with_the_reason_instead_of_sam
     completed = _cli("dsmc", str(path), "--particles", "200", "--collisions-per-particle", "20000", "--json")
     assert completed.returncode == 1 and completed.stdout == ""
     assert completed.stderr.count("\n") == 1 and "time per collision grew without bound" in completed.stderr
+
+
+# -- Simulation: continuing, checkpoints, resume ---------------------------------------------------
+
+
+def _comparable(result):
+    data = result.to_dict(include_series=True)
+    for key in ("wall_seconds", "host", "checkpoint_file"):
+        data.pop(key, None)
+    return json.dumps(data, sort_keys=True)
+
+
+def ternary(dim):
+    return System([1.0, 5.0, 0.3], [1.0, 2.0, 0.7], [0.3, 0.3, 0.4], dim=dim, phi=0.05, alpha=0.5, delta=0.8)
+
+
+def test_a_simulation_run_in_pieces_gives_the_result_of_dsmc_run():
+    system = case_one(0.5, 2.0, 0.7, dim=3)
+    full = dsmc.run(system, 1500, 16, seed=4)
+    simulation = dsmc.Simulation(system, 1500, seed=4, collisions_per_particle=16)
+    assert simulation.run(collisions=3001) == 3001 and simulation.stop == "collisions"
+    simulation.run(time=0.25 * full.extra["time"])
+    assert simulation.stop == "time" and 3001 < simulation.collisions < full.collisions
+    simulation.run()
+    assert simulation.collisions == full.collisions and simulation.stop == "collisions"
+    assert simulation.run() == 0
+    assert _comparable(simulation.result()) == _comparable(full)
+
+
+def test_a_simulation_shows_its_state_as_read_only_arrays():
+    system = ternary(2)
+    simulation = dsmc.Simulation(system, 1000, seed=2)
+    assert simulation.time == 0.0 and simulation.collisions == 0
+    simulation.run(collisions=500)
+    velocities, species = simulation.velocities, simulation.species
+    assert velocities.shape == (1000, 2) and species.shape == (1000,)
+    assert list(np.bincount(species)) == list(simulation.species_counts) == [300, 300, 400]
+    for array in (velocities, species):
+        with pytest.raises(ValueError):
+            array[0] = 1
+    momentum = np.sum(system.masses[species][:, None] * velocities, axis=0)
+    assert np.all(np.abs(momentum) < 1e-11 * np.sum(system.masses[species] * np.linalg.norm(velocities, axis=1)))
+    assert simulation.collisions == 500 and simulation.time > 0
+    with pytest.raises(ValueError, match="^collisions: "):
+        simulation.run()  # no plan: say how far
+
+
+def test_the_defaults_are_the_engines():
+    from deltamix import _core
+
+    assert dsmc.DEFAULTS == _core.dsmc_defaults()
+    assert set(dsmc.DEFAULTS) == {"histogram_bins", "histogram_max_speed", "histogram_from_collisions",
+                                  "sample_interval_mean_free_times", "histogram_from"}
+    result = dsmc.run(case_one(0.5, 2.0, 0.9), 200, 4, seed=1)
+    histograms = result.extra["speed_histograms"]
+    assert len(histograms["edges"]) == dsmc.DEFAULTS["histogram_bins"] + 1
+    assert histograms["edges"][-1] == dsmc.DEFAULTS["histogram_max_speed"]
+    assert result.parameters["histogram_from"] == dsmc.DEFAULTS["histogram_from"]
+
+
+@pytest.mark.parametrize("system", [case_one(0.5, 2.0, 0.7, dim=2), ternary(3)], ids=["binary d=2", "ternary d=3"])
+def test_a_run_resumed_from_a_checkpoint_is_bit_identical_to_the_run_never_stopped(tmp_path, system):
+    path = tmp_path / "run.ckpt"
+    full = dsmc.run(system, 1200, 20, seed=8)
+    simulation = dsmc.Simulation(system, 1200, seed=8, collisions_per_particle=20)
+    simulation.run(collisions=4567)
+    simulation.save_checkpoint(path)
+    restored = dsmc.Simulation.load_checkpoint(path)
+    assert restored.same_state(simulation) and restored.plan == simulation.plan
+    assert restored.time == simulation.time and restored.collisions == 4567
+    assert np.array_equal(restored.velocities, simulation.velocities)
+    assert np.array_equal(restored.series().partial_temperatures, simulation.series().partial_temperatures)
+    resumed = dsmc.run(system, 1200, 20, resume=path, checkpoint=path)
+    assert resumed.collisions == full.collisions and not resumed.interrupted
+    assert _comparable(resumed) == _comparable(full)
+    final = dsmc.Simulation.load_checkpoint(path)
+    assert final.collisions == full.collisions and _comparable(final.result()) == _comparable(full)
+
+
+def test_a_damaged_or_mismatched_checkpoint_is_refused(tmp_path):
+    system = case_one(0.5, 2.0, 0.8)
+    path = tmp_path / "run.ckpt"
+    dsmc.run(system, 300, 4, seed=1, checkpoint=path)
+    data = path.read_bytes()
+    for bad in (data[:-1], data[:40], b"", data[:100] + bytes([data[100] ^ 1]) + data[101:], b"not a checkpoint"):
+        (tmp_path / "bad.ckpt").write_bytes(bad)
+        with pytest.raises(dsmc.CheckpointError, match="^checkpoint: "):
+            dsmc.Simulation.load_checkpoint(tmp_path / "bad.ckpt")
+    with pytest.raises(dsmc.CheckpointError, match="cannot read"):
+        dsmc.Simulation.load_checkpoint(tmp_path / "missing.ckpt")
+    with pytest.raises(ValueError, match="^resume: "):
+        dsmc.run(case_one(0.5, 2.0, 0.9), 300, 8, resume=path)
+    with pytest.raises(ValueError, match="^particles: "):
+        dsmc.run(system, 301, 8, resume=path)
+    # Written atomically: no temporary file is left beside it.
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.ckpt", "run.ckpt"]
+
+
+def test_cli_resume_gives_the_json_of_the_run_never_stopped(tmp_path):
+    toml, checkpoint = tmp_path / "case.toml", tmp_path / "run.ckpt"
+    system = ternary(2)
+    system.save(toml)
+    arguments = ["dsmc", str(toml), "--particles", "1000", "--collisions-per-particle", "30", "--seed", "5", "--json"]
+    whole = _cli(*arguments)
+    assert whole.returncode == 0, whole.stderr
+    simulation = dsmc.Simulation(system, 1000, seed=5, collisions_per_particle=30)
+    simulation.run(collisions=6001)
+    simulation.save_checkpoint(checkpoint)
+    resumed = _cli(*arguments, "--resume", str(checkpoint), "--checkpoint", str(checkpoint))
+    assert resumed.returncode == 0, resumed.stderr
+    first, second = json.loads(whole.stdout), json.loads(resumed.stdout)
+    assert second.pop("checkpoint_file") == str(checkpoint)
+    for data in (first, second):
+        data.pop("wall_seconds")
+    assert first == second
+    assert dsmc.Simulation.load_checkpoint(checkpoint).collisions == 15_000
+
+
+def test_cli_ctrl_c_writes_a_checkpoint_that_resumes_to_the_run_never_stopped(tmp_path):
+    toml, checkpoint = tmp_path / "case.toml", tmp_path / "run.ckpt"
+    case_one(0.5, 2.0, 0.8).save(toml)
+    arguments = ["dsmc", str(toml), "--particles", "5000", "--collisions-per-particle", "2000", "--json"]
+    returncode, out, err = interrupt_when_running(
+        [sys.executable, "-m", "deltamix.cli", *arguments, "--checkpoint", str(checkpoint)], "dsmc")
+    assert returncode in (0, 130), err  # (0: the run ended before the Ctrl-C came)
+    assert checkpoint.is_file() and (returncode == 0 or str(checkpoint) in err)
+    interrupted = json.loads(out)
+    assert interrupted["interrupted"] is (returncode == 130)
+    resumed = _cli(*arguments, "--resume", str(checkpoint))
+    whole = _cli(*arguments)
+    assert resumed.returncode == 0 and whole.returncode == 0, resumed.stderr + whole.stderr
+    first, second = json.loads(whole.stdout), json.loads(resumed.stdout)
+    for data in (first, second):
+        data.pop("wall_seconds")
+    assert first == second and first["collisions"] == 5_000_000

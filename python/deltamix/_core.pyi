@@ -7,6 +7,9 @@ import numpy.typing as npt
 
 __version__: str
 
+def dsmc_defaults() -> Dict[str, Any]:
+    """Every default of the DSMC engine's configuration and of the run plan (Rust)."""
+
 def collide(
     mass_1: float,
     mass_2: float,
@@ -39,10 +42,19 @@ class Dsmc:
         seed: int,
         initial_temperatures: List[float],
         sample_interval: float,
-        histogram_bins: int = 120,
-        histogram_max_speed: float = 6.0,
-        histogram_from_collisions: int = 0,
+        histogram_bins: Optional[int] = None,
+        histogram_max_speed: Optional[float] = None,
+        histogram_from_collisions: Optional[int] = None,
     ) -> None: ...
+    def checkpoint(self, metadata: str) -> bytes:
+        """The complete state, with `metadata`, as one deltamix checkpoint."""
+    @staticmethod
+    def restore(data: bytes) -> Tuple["Dsmc", str]:
+        """(engine, metadata) from `checkpoint()`; ValueError for a damaged or inconsistent one."""
+    def same_state(self, other: "Dsmc") -> bool: ...
+    def config(self) -> Dict[str, Any]: ...
+    def samples(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """A copy of the samples not yet taken (as `take_samples()`), left in the engine."""
     def advance(self, collision_limit: int, time_limit: float = ..., chunk: int = ...) -> Tuple[str, bool]:
         """Runs (GIL released) until `collision_limit` collisions in total or `time_limit`; returns
         (stop, interrupted), stop in "collisions", "time", "stalled", "interrupted" (Ctrl-C)."""

@@ -35,22 +35,29 @@ one Xoshiro256++ stream, only correctly rounded arithmetic).
 
 from __future__ import annotations
 
+import json
 import math
 import sys
-import time
+import time as _time
 from dataclasses import dataclass
-from typing import Optional, Sequence
+from pathlib import Path
+from typing import Optional, Sequence, Union
 
 import numpy as np
 from scipy import special
 
 from . import __version__, theory
 from ._core import Dsmc as _Engine
+from ._core import dsmc_defaults
+from .md import CheckpointError, _atomic_write
 from .progress import CollisionProgress
 from .results import SimulationResult, TimeSeries
 from .system import System
 
 __all__ = [
+    "Simulation",
+    "CheckpointError",
+    "DEFAULTS",
     "run",
     "VelocityDistribution",
     "velocity_distribution",
@@ -59,9 +66,12 @@ __all__ = [
     "add_command",
 ]
 
-#: Speed histograms: bins of c = |v|/v_th,i on [0, HISTOGRAM_MAX_SPEED).
-HISTOGRAM_BINS = 120
-HISTOGRAM_MAX_SPEED = 6.0
+#: The engine's defaults, read from Rust (``deltamix._core.dsmc_defaults()``): the speed
+#: histograms' ``histogram_bins`` bins of c = |v|/v_th,i on [0, ``histogram_max_speed``), from
+#: ``histogram_from_collisions`` on; samples every ``sample_interval_mean_free_times`` mean free
+#: times of the initial state; in :func:`run`, the histograms from the fraction
+#: ``histogram_from`` of the collisions on.
+DEFAULTS = dict(dsmc_defaults())
 
 
 def default_initial_temperatures(system: System) -> np.ndarray:
@@ -105,6 +115,265 @@ def _check_positive(name: str, value) -> float:
     return float(value)
 
 
+def _read_only(array: np.ndarray) -> np.ndarray:
+    array.flags.writeable = False
+    return array
+
+
+#: What a checkpoint's metadata says it is (the engine's state is the container's payload).
+_CHECKPOINT_FORMAT = "deltamix dsmc.Simulation 1"
+
+
+class Simulation:
+    """A DSMC run that can be continued, checkpointed and restored.
+
+    ``Simulation(system, particles, seed=...)`` draws the initial state; :meth:`run` continues
+    it; :meth:`result` gives the :class:`~deltamix.results.SimulationResult` of what was run so
+    far (the one :func:`run` returns); :meth:`save_checkpoint` / :meth:`load_checkpoint` keep the
+    whole run (engine, samples, bookkeeping) in one file, and continuing a restored run is
+    bit-identical to never having stopped. Arguments as in :func:`run`; ``None`` means the
+    engine's default (:data:`DEFAULTS`, read from Rust).
+
+    ``collisions_per_particle`` plans the run (``round(C N/2)`` collisions, which
+    ``run()`` without arguments completes) and puts the speed histograms' start at the fraction
+    ``histogram_from`` of it; without a plan, ``histogram_from_collisions`` is the collision
+    count from which samples enter the histograms (default: from the start).
+    """
+
+    def __init__(
+        self,
+        system: System,
+        particles: int,
+        *,
+        seed: int = 0,
+        initial_temperatures: Optional[Sequence[float]] = None,
+        sample_interval: Optional[float] = None,
+        collisions_per_particle: Optional[float] = None,
+        histogram_from: Optional[float] = None,
+        histogram_from_collisions: Optional[int] = None,
+        histogram_bins: Optional[int] = None,
+        histogram_max_speed: Optional[float] = None,
+    ):
+        if not isinstance(system, System):
+            raise ValueError(f"system: must be a deltamix.System, got {type(system).__name__}")
+        particles = _check_count("particles", particles, 2)
+        plan: dict = {}
+        if collisions_per_particle is not None:
+            collisions_per_particle = _check_positive("collisions_per_particle", collisions_per_particle)
+            total = max(1, int(round(collisions_per_particle * particles / 2)))
+            if histogram_from is None:
+                histogram_from = DEFAULTS["histogram_from"]
+            if not (isinstance(histogram_from, (int, float)) and 0.0 <= histogram_from <= 1.0):
+                raise ValueError(f"histogram_from: must be in [0, 1], got {histogram_from!r}")
+            if histogram_from_collisions is not None:
+                raise ValueError("histogram_from_collisions: give it or collisions_per_particle, not both")
+            histogram_from_collisions = int(math.ceil(histogram_from * total))
+            plan = {"collisions": total, "collisions_per_particle": collisions_per_particle,
+                    "histogram_from": histogram_from}
+        elif histogram_from is not None:
+            raise ValueError("histogram_from: needs collisions_per_particle (a planned run)")
+        seed = _check_count("seed", seed, 0)
+        if seed >= 2**64:
+            raise ValueError(f"seed: must be < 2**64, got {seed}")
+        if initial_temperatures is None:
+            temperatures = default_initial_temperatures(system)
+        else:
+            temperatures = np.asarray(initial_temperatures, dtype=float)
+            if temperatures.shape != (system.species,) or not np.all(np.isfinite(temperatures)) or np.any(temperatures <= 0):
+                raise ValueError(f"initial_temperatures: must be {system.species} finite numbers > 0, got {initial_temperatures!r}")
+        if sample_interval is None:
+            sample_interval = DEFAULTS["sample_interval_mean_free_times"] / mean_collision_frequency(system, temperatures)
+        sample_interval = _check_positive("sample_interval", sample_interval)
+        if histogram_from_collisions is not None:
+            histogram_from_collisions = _check_count("histogram_from_collisions", histogram_from_collisions, 0)
+        core = system.core_arguments()
+        engine = _Engine(
+            core["dim"], core["masses"], core["diameters"], core["fractions"], core["phi"], core["alpha"],
+            core["delta"], core["chi"], particles, seed, [float(t) for t in temperatures], sample_interval,
+            histogram_bins, histogram_max_speed, histogram_from_collisions,
+        )
+        self._setup(engine, system, wall_seconds=0.0, interrupted=False, stop=None, plan=plan)
+
+    def _setup(self, engine, system: System, *, wall_seconds: float, interrupted: bool, stop: Optional[str],
+               plan: dict) -> None:
+        # The samples stay in the engine (and so in its checkpoints) until the end.
+        self._engine = engine
+        self.system = system
+        #: Wall-clock seconds spent in :meth:`run`, over every session of the run.
+        self.wall_seconds = wall_seconds
+        #: True once a Ctrl-C stopped :meth:`run`.
+        self.interrupted = interrupted
+        #: Why the last :meth:`run` returned: "collisions", "time", "stalled" (no collision can
+        #: happen any more), "oversampled" (the time per collision grew without bound) or
+        #: "interrupted"; None before the first.
+        self.stop = stop
+        #: The run's plan (``collisions``, ``collisions_per_particle``, ``histogram_from``),
+        #: kept in checkpoints; empty for a run without ``collisions_per_particle``.
+        self.plan = plan
+
+    # -- running ---------------------------------------------------------------------------
+
+    def run(self, collisions: Optional[int] = None, time: Optional[float] = None) -> int:
+        """Runs ``collisions`` more pair collisions and/or for ``time`` more time units, whichever
+        ends first; neither: to the end of the plan (``collisions_per_particle``). Returns the
+        number of collisions done; :attr:`stop` says why it returned. Ctrl-C stops cleanly (the
+        state stays valid: save it, or run on) and raises KeyboardInterrupt."""
+        if collisions is not None:
+            collisions = _check_count("collisions", collisions, 0)
+        if time is not None and not (isinstance(time, (int, float, np.integer, np.floating)) and float(time) >= 0):
+            raise ValueError(f"time: must be a number >= 0, got {time!r}")
+        if collisions is None and time is None:
+            if "collisions" not in self.plan:
+                raise ValueError("collisions: give collisions or time (this run has no collisions_per_particle)")
+            collisions = max(0, self.plan["collisions"] - self._engine.collisions)
+        engine = self._engine
+        before = engine.collisions
+        limit = 2**64 - 1 if collisions is None else before + collisions
+        time_limit = math.inf if time is None else engine.time + float(time)
+        started = _time.perf_counter()
+        try:
+            self.stop, interrupted = engine.advance(limit, time_limit)
+        finally:
+            self.wall_seconds += _time.perf_counter() - started
+        if interrupted:
+            self.interrupted = True
+            raise KeyboardInterrupt
+        return engine.collisions - before
+
+    # -- state ----------------------------------------------------------------------------------
+
+    @property
+    def particles(self) -> int:
+        return self._engine.particles
+
+    @property
+    def dim(self) -> int:
+        return self._engine.dim
+
+    @property
+    def seed(self) -> int:
+        return int(self._engine.config()["seed"])
+
+    @property
+    def time(self) -> float:
+        """Time now (that of the last candidate event), in the system's time unit."""
+        return self._engine.time
+
+    @property
+    def collisions(self) -> int:
+        """Pair collisions so far."""
+        return self._engine.collisions
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """Velocities now, shape (N, d), particles grouped by species (read-only)."""
+        return _read_only(self._engine.velocities()[0])
+
+    @property
+    def species(self) -> np.ndarray:
+        """Species index of each particle, shape (N,) (read-only)."""
+        return _read_only(self._engine.velocities()[1].astype(np.int64))
+
+    @property
+    def species_counts(self) -> np.ndarray:
+        return np.asarray(self._engine.species_counts, dtype=np.int64)
+
+    def config(self) -> dict:
+        """The engine's configuration (particles, seed, initial_temperatures, sample_interval,
+        histogram_bins, histogram_max_speed, histogram_from_collisions)."""
+        return dict(self._engine.config())
+
+    def same_state(self, other: "Simulation") -> bool:
+        """True if both engines are in exactly the same state (every bit)."""
+        return self._engine.same_state(other._engine)
+
+    def series(self) -> TimeSeries:
+        """The samples taken so far: T_i, κ_i and cumulative collisions per pair at each time."""
+        time, temperatures, kurtosis, collisions = self._engine.samples()
+        return TimeSeries(time=time, partial_temperatures=temperatures, kurtosis=kurtosis,
+                          collisions=collisions.astype(np.int64))
+
+    # -- checkpoints ------------------------------------------------------------------------------
+
+    def checkpoint_bytes(self) -> bytes:
+        """The whole run as bytes: the engine's state (samples and histograms included), with
+        the system, N, the seed, the version, the configuration and the plan in the metadata
+        (JSON)."""
+        metadata = {
+            "format": _CHECKPOINT_FORMAT, "version": __version__, "system": self.system.to_dict(),
+            "particles": self.particles, "seed": self.seed, "config": self.config(), "plan": self.plan,
+            "wall_seconds": self.wall_seconds, "interrupted": self.interrupted, "stop": self.stop,
+        }
+        return self._engine.checkpoint(json.dumps(metadata))
+
+    def save_checkpoint(self, path: Union[str, Path]) -> None:
+        """Writes the checkpoint atomically (temporary file, fsync, rename)."""
+        _atomic_write(Path(path), self.checkpoint_bytes())
+
+    @classmethod
+    def from_checkpoint_bytes(cls, data: bytes) -> "Simulation":
+        try:
+            engine, text = _Engine.restore(bytes(data))
+            metadata = json.loads(text)
+            if metadata.get("format") != _CHECKPOINT_FORMAT:
+                raise ValueError(f"not a {_CHECKPOINT_FORMAT} checkpoint")
+            system = System.from_dict(metadata["system"])
+            if system.dim != engine.dim or system.species != len(engine.species_counts):
+                raise ValueError("the system does not match the engine's state")
+        except (ValueError, KeyError, TypeError) as error:
+            raise CheckpointError(f"checkpoint: unreadable ({error})") from None
+        simulation = cls.__new__(cls)
+        simulation._setup(engine, system, wall_seconds=float(metadata["wall_seconds"]),
+                          interrupted=bool(metadata["interrupted"]), stop=metadata["stop"], plan=dict(metadata["plan"]))
+        return simulation
+
+    @classmethod
+    def load_checkpoint(cls, path: Union[str, Path]) -> "Simulation":
+        """Restores a simulation written by :meth:`save_checkpoint`."""
+        try:
+            data = Path(path).read_bytes()
+        except OSError as error:
+            raise CheckpointError(f"checkpoint: cannot read {path}: {error.strerror}") from None
+        return cls.from_checkpoint_bytes(data)
+
+    # -- result -----------------------------------------------------------------------------------
+
+    def result(self) -> SimulationResult:
+        """The :class:`~deltamix.results.SimulationResult` of the run so far (see :func:`run`)."""
+        engine = self._engine
+        config = self.config()
+        collisions = int(engine.collisions)
+        per_particle = self.plan.get("collisions_per_particle", 2.0 * collisions / engine.particles)
+        histogram_from = self.plan.get("histogram_from")
+        if histogram_from is None:
+            histogram_from = config["histogram_from_collisions"] / collisions if collisions else 0.0
+        parameters = {
+            "particles": engine.particles,
+            "collisions_per_particle": per_particle,
+            "sample_interval": config["sample_interval"],
+            "initial_temperatures": [float(t) for t in config["initial_temperatures"]],
+            "histogram_from": histogram_from,
+        }
+        edges, counts, overflow, histogram_samples = engine.speed_histograms()
+        extra = {
+            "time": engine.time,
+            "candidates": int(engine.candidates),
+            "collision_density": engine.density,
+            "species_counts": [int(c) for c in engine.species_counts],
+            "speed_histograms": {
+                "edges": edges.tolist(),
+                "counts": counts.tolist(),
+                "overflow": overflow.tolist(),
+                "samples": int(histogram_samples),
+            },
+        }
+        return SimulationResult(
+            system=self.system, method="dsmc", parameters=parameters, seed=self.seed, version=__version__,
+            series=self.series(), collisions=collisions, wall_seconds=self.wall_seconds,
+            interrupted=self.interrupted, extra=extra,
+        )
+
+
 def run(
     system: System,
     particles: int,
@@ -114,9 +383,12 @@ def run(
     initial_temperatures: Optional[Sequence[float]] = None,
     progress: bool = False,
     *,
-    histogram_from: float = 0.5,
+    histogram_from: Optional[float] = None,
+    checkpoint: Optional[Union[str, Path]] = None,
+    resume: Optional[Union[str, Path]] = None,
 ) -> SimulationResult:
-    """Runs a DSMC simulation and returns its :class:`~deltamix.results.SimulationResult`.
+    """Runs a DSMC simulation and returns its :class:`~deltamix.results.SimulationResult`
+    (a :class:`Simulation` run in one call).
 
     Parameters
     ----------
@@ -134,9 +406,19 @@ def run(
         Initial ``T_i > 0`` (system units); default :func:`default_initial_temperatures`.
     progress : bool
         Draw a progress bar on stderr.
-    histogram_from : float
+    histogram_from : float, optional
         The speed histograms accumulate the samples taken after this fraction of the
-        collisions (``0 ≤ histogram_from ≤ 1``).
+        collisions (``0 ≤ histogram_from ≤ 1``; default ½).
+    checkpoint : path, optional
+        Written (atomically) at the end, and on Ctrl-C.
+    resume : path, optional
+        Continue the run of this checkpoint instead of starting anew (``system`` must equal the
+        checkpoint's, ``particles`` its N; ``seed``, ``sample_interval``,
+        ``initial_temperatures`` and ``histogram_from`` are the checkpoint's).
+        ``collisions_per_particle`` is the length of the whole run, counted from its start: a
+        run stopped by Ctrl-C and resumed with the same C gives the result of the run never
+        stopped, bit for bit (wall time aside); a larger C runs on (the histograms keep the
+        start the first plan gave them).
 
     Returns
     -------
@@ -160,93 +442,56 @@ def run(
         raise ValueError(f"system: must be a deltamix.System, got {type(system).__name__}")
     particles = _check_count("particles", particles, 2)
     collisions_per_particle = _check_positive("collisions_per_particle", collisions_per_particle)
-    seed = _check_count("seed", seed, 0)
-    if seed >= 2**64:
-        raise ValueError(f"seed: must be < 2**64, got {seed}")
-    if initial_temperatures is None:
-        temperatures = default_initial_temperatures(system)
-    else:
-        temperatures = np.asarray(initial_temperatures, dtype=float)
-        if temperatures.shape != (system.species,) or not np.all(np.isfinite(temperatures)) or np.any(temperatures <= 0):
-            raise ValueError(f"initial_temperatures: must be {system.species} finite numbers > 0, got {initial_temperatures!r}")
-    if sample_interval is None:
-        sample_interval = 0.5 / mean_collision_frequency(system, temperatures)
-    sample_interval = _check_positive("sample_interval", sample_interval)
-    if not (isinstance(histogram_from, (int, float)) and 0.0 <= histogram_from <= 1.0):
-        raise ValueError(f"histogram_from: must be in [0, 1], got {histogram_from!r}")
-
     total = max(1, int(round(collisions_per_particle * particles / 2)))
-    core = system.core_arguments()
-    engine = _Engine(
-        core["dim"], core["masses"], core["diameters"], core["fractions"], core["phi"], core["alpha"],
-        core["delta"], core["chi"], particles, seed, [float(t) for t in temperatures], sample_interval,
-        HISTOGRAM_BINS, HISTOGRAM_MAX_SPEED, int(math.ceil(histogram_from * total)),
-    )
+    if resume is not None:
+        simulation = Simulation.load_checkpoint(resume)
+        if simulation.system != system:
+            raise ValueError(f"resume: the checkpoint {resume} holds a different system than the one given")
+        if simulation.particles != particles:
+            raise ValueError(f"particles: the checkpoint {resume} has N = {simulation.particles}, got {particles}")
+        simulation.interrupted = False
+        if simulation.plan.get("collisions") != total:
+            first = simulation.config()["histogram_from_collisions"]
+            simulation.plan.update(collisions=total, collisions_per_particle=collisions_per_particle,
+                                   histogram_from=first / total)
+    else:
+        simulation = Simulation(system, particles, seed=seed, initial_temperatures=initial_temperatures,
+                                sample_interval=sample_interval, collisions_per_particle=collisions_per_particle,
+                                histogram_from=histogram_from)
 
-    started = time.perf_counter()
-    interrupted = False
-    stop = "collisions"
-    chunks = []
     bar = CollisionProgress("dsmc", sys.stderr, enabled=True) if progress else None
     step = max(total // 200, 1) if bar else total
     try:
-        while engine.collisions < total:
-            stop, interrupted = engine.advance(min(total, engine.collisions + step))
-            chunks.append(engine.take_samples())
+        while simulation.collisions < total:
+            simulation.run(collisions=min(total, simulation.collisions + step) - simulation.collisions)
             if bar:
-                bar(engine.collisions, total)
-            if stop != "collisions":
+                bar(simulation.collisions, total)
+            if simulation.stop != "collisions":
                 break
     except KeyboardInterrupt:
-        interrupted = True
+        simulation.interrupted = True
     finally:
         if bar:
-            bar(engine.collisions, total, force=True)
+            bar(simulation.collisions, total, force=True)
             bar.close()
-    wall_seconds = time.perf_counter() - started
-    if stop == "stalled":
+    if simulation.stop == "stalled":
         raise RuntimeError(
-            f"the collision rate vanished after {engine.collisions} of {total} collisions "
+            f"the collision rate vanished after {simulation.collisions} of {total} collisions "
             "(the gas cooled until its velocities underflowed; an undriven mixture has no steady state)"
         )
-    if stop == "oversampled":
+    if simulation.stop == "oversampled":
         raise RuntimeError(
-            f"the time per collision grew without bound after {engine.collisions} of {total} collisions: "
-            f"sampling every {sample_interval:g} time units took over 100 samples per collision per particle "
-            "(the gas cools with no steady state); give a longer sample_interval, or drive the gas (delta > 0)"
+            f"the time per collision grew without bound after {simulation.collisions} of {total} collisions: "
+            f"sampling every {simulation.config()['sample_interval']:g} time units took over 100 samples per "
+            "collision per particle (the gas cools with no steady state); give a longer sample_interval, "
+            "or drive the gas (delta > 0)"
         )
-
-    chunks.append(engine.take_samples())
-    series = TimeSeries(
-        time=np.concatenate([c[0] for c in chunks]),
-        partial_temperatures=np.concatenate([c[1] for c in chunks]),
-        kurtosis=np.concatenate([c[2] for c in chunks]),
-        collisions=np.concatenate([c[3] for c in chunks]).astype(np.int64),
-    )
-    edges, counts, overflow, histogram_samples = engine.speed_histograms()
-    parameters = {
-        "particles": particles,
-        "collisions_per_particle": collisions_per_particle,
-        "sample_interval": sample_interval,
-        "initial_temperatures": [float(t) for t in temperatures],
-        "histogram_from": histogram_from,
-    }
-    extra = {
-        "time": engine.time,
-        "candidates": int(engine.candidates),
-        "collision_density": engine.density,
-        "species_counts": [int(c) for c in engine.species_counts],
-        "speed_histograms": {
-            "edges": edges.tolist(),
-            "counts": counts.tolist(),
-            "overflow": overflow.tolist(),
-            "samples": int(histogram_samples),
-        },
-    }
-    return SimulationResult(
-        system=system, method="dsmc", parameters=parameters, seed=seed, version=__version__, series=series,
-        collisions=int(engine.collisions), wall_seconds=wall_seconds, interrupted=interrupted, extra=extra,
-    )
+    if checkpoint is not None:
+        simulation.save_checkpoint(checkpoint)
+    result = simulation.result()
+    if checkpoint is not None:
+        result.extra["checkpoint_file"] = str(checkpoint)
+    return result
 
 
 @dataclass
@@ -321,11 +566,14 @@ def velocity_distribution(result: SimulationResult, species: int) -> VelocityDis
 
 def add_command(commands) -> None:
     """Adds ``deltamix dsmc SYSTEM.toml --particles N --collisions-per-particle C [--seed S]
-    [--json]`` to the CLI's subparsers."""
+    [--json] [--checkpoint FILE] [--resume FILE]`` to the CLI's subparsers."""
     from .cli import add_run_arguments
 
     parser = commands.add_parser("dsmc", help="DSMC of the homogeneous Enskog equation (steady T*, γ_i, κ_i)")
     add_run_arguments(parser)
+    parser.add_argument("--checkpoint", metavar="FILE", help="write the complete state at the end and on Ctrl-C")
+    parser.add_argument("--resume", metavar="FILE",
+                        help="continue this checkpoint's run to C collisions per particle in all")
     parser.set_defaults(handler=command_dsmc)
 
 
@@ -354,13 +602,24 @@ def _table(result: SimulationResult) -> str:
 
 
 def command_dsmc(args) -> int:
-    from .cli import load_system, run_simulation
+    from pathlib import Path
+
+    from .cli import UsageError, load_system, run_simulation
 
     system = load_system(args.system)
+    if args.resume is not None and not Path(args.resume).is_file():
+        raise UsageError(f"--resume: no such file: {args.resume}")
+    if args.checkpoint is not None and not Path(args.checkpoint).resolve().parent.is_dir():
+        raise UsageError(f"--checkpoint: directory does not exist: {Path(args.checkpoint).resolve().parent}")
+
+    def interruption(result: SimulationResult) -> str:
+        where = f"; checkpoint written to {args.checkpoint}" if args.checkpoint else " (no --checkpoint: state not saved)"
+        return f"; the averages above cover what was done{where}"
+
     return run_simulation(
         args,
         lambda: run(system, args.particles, args.collisions_per_particle, seed=args.seed,
-                    progress=sys.stderr.isatty()),
+                    progress=sys.stderr.isatty(), checkpoint=args.checkpoint, resume=args.resume),
         _table,
-        lambda result: "; the averages above cover what was done",
+        interruption,
     )

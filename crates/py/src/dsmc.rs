@@ -3,7 +3,7 @@
 //! chunks of collisions. Everything physical lives in the core crate.
 
 use deltamix_core::dsmc::{
-    Dsmc, DsmcConfig, Stop, DEFAULT_HISTOGRAM_FROM_FRACTION, DEFAULT_SAMPLE_INTERVAL_MEAN_FREE_TIMES,
+    Dsmc, DsmcConfig, Samples, Stop, DEFAULT_HISTOGRAM_FROM_FRACTION, DEFAULT_SAMPLE_INTERVAL_MEAN_FREE_TIMES,
 };
 use deltamix_core::mixture::Mixture;
 use numpy::ndarray::{Array1, Array2, Array3};
@@ -20,6 +20,19 @@ pub struct PyDsmc {
 
 fn shape_error(error: numpy::ndarray::ShapeError) -> PyErr {
     PyValueError::new_err(format!("internal shape error: {error}"))
+}
+
+type SampleArrays<'py> =
+    (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray3<u64>>);
+
+fn samples_arrays(py: Python<'_>, s: usize, samples: Samples) -> PyResult<SampleArrays<'_>> {
+    let n = samples.len();
+    Ok((
+        Array1::from_vec(samples.time).into_pyarray(py),
+        Array2::from_shape_vec((n, s), samples.partial_temperatures).map_err(shape_error)?.into_pyarray(py),
+        Array2::from_shape_vec((n, s), samples.kurtosis).map_err(shape_error)?.into_pyarray(py),
+        Array3::from_shape_vec((n, s, s), samples.collisions).map_err(shape_error)?.into_pyarray(py),
+    ))
 }
 
 #[pymethods]
@@ -175,27 +188,16 @@ impl PyDsmc {
         Ok(Array2::from_shape_vec((s, s), self.inner.collisions()).map_err(shape_error)?.into_pyarray(py))
     }
 
+    /// A copy of the samples recorded since the last `take_samples()` (all of them if none),
+    /// as `take_samples()` gives them, leaving them in the engine.
+    fn samples<'py>(&self, py: Python<'py>) -> PyResult<SampleArrays<'py>> {
+        samples_arrays(py, self.inner.species(), self.inner.samples().clone())
+    }
+
     /// Hands over the samples recorded since the last call: `(time (n,), partial_temperatures
     /// (n, s), kurtosis (n, s), collisions (n, s, s) cumulative per pair)`.
-    #[allow(clippy::type_complexity)]
-    fn take_samples<'py>(
-        &mut self,
-        py: Python<'py>,
-    ) -> PyResult<(
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray2<f64>>,
-        Bound<'py, PyArray2<f64>>,
-        Bound<'py, PyArray3<u64>>,
-    )> {
-        let s = self.inner.species();
-        let samples = self.inner.take_samples();
-        let n = samples.len();
-        Ok((
-            Array1::from_vec(samples.time).into_pyarray(py),
-            Array2::from_shape_vec((n, s), samples.partial_temperatures).map_err(shape_error)?.into_pyarray(py),
-            Array2::from_shape_vec((n, s), samples.kurtosis).map_err(shape_error)?.into_pyarray(py),
-            Array3::from_shape_vec((n, s, s), samples.collisions).map_err(shape_error)?.into_pyarray(py),
-        ))
+    fn take_samples<'py>(&mut self, py: Python<'py>) -> PyResult<SampleArrays<'py>> {
+        samples_arrays(py, self.inner.species(), self.inner.take_samples())
     }
 
     /// Current velocities (N, d) and species (N,), particles grouped by species.
