@@ -309,7 +309,7 @@ fn a_run_resumed_from_a_checkpoint_is_the_run_never_stopped() {
             part.advance(first, f64::INFINITY);
             let ahead = part.candidates_drawn_ahead();
             if first > 1 {
-                assert!(ahead % 64 != 0, "{name}: the checkpoint at {first} should fall inside a batch ({ahead} ahead)");
+                assert!(!ahead.is_multiple_of(64), "{name}: the checkpoint at {first} should fall inside a batch ({ahead} ahead)");
             }
             let bytes = part.checkpoint("{\"note\": \"metadata\"}");
             let (mut resumed, metadata) = Dsmc::restore(&bytes).unwrap();

@@ -14,7 +14,7 @@ use crate::collision::PairRule;
 use crate::mixture::Mixture;
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-/// The engine for one dimension. Use it through [`Dsmc`].
+/// The engine for one dimension. Use it through [`Dsmc`](super::Dsmc).
 #[derive(Clone, Debug)]
 pub struct DsmcEngine<const D: usize> {
     /// The set-up, and the mixture it runs (kept for checkpoints).

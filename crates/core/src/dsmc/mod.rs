@@ -13,7 +13,7 @@
 //! B_1 = π^{(d−1)/2} / Γ((d+1)/2)      (2 for disks, π for spheres),
 //! ```
 //!
-//! `n_j = n N_j/N`, and a collision applies [`PairRule::collide`] with `ŝ` drawn from the
+//! `n_j = n N_j/N`, and a collision applies [`PairRule::collide`](crate::collision::PairRule::collide) with `ŝ` drawn from the
 //! density `(ŝ·ĝ)Θ(ŝ·ĝ)/B_1` ([`random::collision_normal`]; in d = 3 from hemisphere points
 //! drawn ahead, [`random::HemispherePoints`] and [`random::normal_about`]). In the particle system each
 //! pair `(a, b)`, `a ∈ i`, `b ∈ j`, collides at the rate `κ_ij |g_ab|` with
