@@ -55,7 +55,7 @@ class Dsmc:
     def config(self) -> Dict[str, Any]: ...
     def samples(self) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """A copy of the samples not yet taken (as `take_samples()`), left in the engine."""
-    def advance(self, collision_limit: int, time_limit: float = ..., chunk: int = ...) -> Tuple[str, bool]:
+    def advance(self, collision_limit: int, time_limit: Optional[float] = None, chunk: int = ...) -> Tuple[str, bool]:
         """Runs (GIL released) until `collision_limit` collisions in total or `time_limit`; returns
         (stop, interrupted), stop in "collisions", "time", "stalled", "interrupted" (Ctrl-C)."""
     @property

@@ -229,7 +229,7 @@ class Simulation:
         engine = self._engine
         before = engine.collisions
         limit = 2**64 - 1 if collisions is None else before + collisions
-        time_limit = math.inf if time is None else engine.time + float(time)
+        time_limit = None if time is None else engine.time + float(time)
         started = _time.perf_counter()
         try:
             self.stop, interrupted = engine.advance(limit, time_limit)

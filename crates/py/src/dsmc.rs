@@ -78,10 +78,17 @@ impl PyDsmc {
     /// pending signal is handled (Ctrl-C stops the run there: the run stays valid and can be
     /// continued). Returns `(stop, interrupted)` with `stop` one of "collisions", "time",
     /// "stalled" (no collision can happen any more), "oversampled" (the time per collision grew
-    /// without bound: see `Stop::Oversampled`) or "interrupted".
-    #[pyo3(signature = (collision_limit, time_limit=f64::INFINITY, chunk=1 << 20))]
-    fn advance(&mut self, py: Python<'_>, collision_limit: u64, time_limit: f64, chunk: u64) -> PyResult<(String, bool)> {
+    /// without bound: see `Stop::Oversampled`) or "interrupted". `time_limit` None: no limit.
+    #[pyo3(signature = (collision_limit, time_limit=None, chunk=1 << 20))]
+    fn advance(
+        &mut self,
+        py: Python<'_>,
+        collision_limit: u64,
+        time_limit: Option<f64>,
+        chunk: u64,
+    ) -> PyResult<(String, bool)> {
         let chunk = chunk.max(1);
+        let time_limit = time_limit.unwrap_or(f64::INFINITY);
         loop {
             let target = collision_limit.min(self.inner.total_collisions().saturating_add(chunk));
             let inner = &mut self.inner;
