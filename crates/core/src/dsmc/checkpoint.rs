@@ -180,7 +180,7 @@ impl<const D: usize> DsmcEngine<D> {
         }
         // (No run comes near |v|² = 10³⁰⁰; below it, |g|² and the caps stay finite.)
         if !state.velocities.chunks_exact(D).all(|v| v.iter().map(|c| c * c).sum::<f64>() <= 1e300) {
-            return Err(invalid("a velocity is not finite".into()));
+            return Err(invalid("a velocity is not finite, or |v|² > 1e300".into()));
         }
         let mut velocities = vec![[0.0; D]; n];
         crate::util::advise_huge_pages(&mut velocities);
