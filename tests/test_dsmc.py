@@ -470,3 +470,19 @@ def test_cli_ctrl_c_writes_a_checkpoint_that_resumes_to_the_run_never_stopped(tm
     for data in (first, second):
         data.pop("wall_seconds")
     assert first == second and first["collisions"] == 5_000_000
+
+
+def test_a_checkpoint_carries_the_system_seed_and_version_as_json_metadata(tmp_path):
+    from deltamix import __version__, _core
+
+    system = ternary(3)
+    simulation = dsmc.Simulation(system, 600, seed=12, collisions_per_particle=4)
+    simulation.run(collisions=700)
+    simulation.save_checkpoint(tmp_path / "run.ckpt")
+    engine, text = _core.Dsmc.restore((tmp_path / "run.ckpt").read_bytes())
+    metadata = json.loads(text)
+    assert System.from_dict(metadata["system"]) == system and metadata["particles"] == 600
+    assert metadata["seed"] == 12 and metadata["version"] == __version__
+    assert metadata["plan"] == {"collisions": 1200, "collisions_per_particle": 4.0, "histogram_from": 0.5}
+    assert metadata["config"]["histogram_from_collisions"] == 600 and not metadata["interrupted"]
+    assert engine.collisions == 700 and engine.same_state(simulation._engine)
