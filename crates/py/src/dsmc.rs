@@ -2,12 +2,15 @@
 //! numbers and numpy arrays in and out, runs with the GIL released, Ctrl-C honoured between
 //! chunks of collisions. Everything physical lives in the core crate.
 
-use deltamix_core::dsmc::{Dsmc, DsmcConfig, Stop};
+use deltamix_core::dsmc::{
+    Dsmc, DsmcConfig, Samples, Stop, DEFAULT_HISTOGRAM_FROM_FRACTION, DEFAULT_SAMPLE_INTERVAL_MEAN_FREE_TIMES,
+};
 use deltamix_core::mixture::Mixture;
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
 
 /// A DSMC run of the homogeneous Enskog equation (see `deltamix.dsmc` for the method).
 #[pyclass(name = "Dsmc", module = "deltamix._core")]
@@ -19,15 +22,29 @@ fn shape_error(error: numpy::ndarray::ShapeError) -> PyErr {
     PyValueError::new_err(format!("internal shape error: {error}"))
 }
 
+type SampleArrays<'py> =
+    (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>, Bound<'py, PyArray3<u64>>);
+
+fn samples_arrays(py: Python<'_>, s: usize, samples: Samples) -> PyResult<SampleArrays<'_>> {
+    let n = samples.len();
+    Ok((
+        Array1::from_vec(samples.time).into_pyarray(py),
+        Array2::from_shape_vec((n, s), samples.partial_temperatures).map_err(shape_error)?.into_pyarray(py),
+        Array2::from_shape_vec((n, s), samples.kurtosis).map_err(shape_error)?.into_pyarray(py),
+        Array3::from_shape_vec((n, s, s), samples.collisions).map_err(shape_error)?.into_pyarray(py),
+    ))
+}
+
 #[pymethods]
 impl PyDsmc {
     /// Builds the initial state. The mixture arguments are those of
     /// `System.core_arguments()` (row-major s×s matrices); see `deltamix_core::dsmc::DsmcConfig`
-    /// for the rest. Raises ValueError naming the field for an impossible set-up.
+    /// for the rest (None: the engine's default, `dsmc_defaults()`). Raises ValueError naming
+    /// the field for an impossible set-up.
     #[new]
     #[pyo3(signature = (dim, masses, diameters, fractions, phi, alpha, delta, chi, particles, seed,
-                        initial_temperatures, sample_interval, histogram_bins=120, histogram_max_speed=6.0,
-                        histogram_from_collisions=0))]
+                        initial_temperatures, sample_interval, histogram_bins=None, histogram_max_speed=None,
+                        histogram_from_collisions=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         dim: usize,
@@ -42,21 +59,16 @@ impl PyDsmc {
         seed: u64,
         initial_temperatures: Vec<f64>,
         sample_interval: f64,
-        histogram_bins: usize,
-        histogram_max_speed: f64,
-        histogram_from_collisions: u64,
+        histogram_bins: Option<usize>,
+        histogram_max_speed: Option<f64>,
+        histogram_from_collisions: Option<u64>,
     ) -> PyResult<Self> {
         let mixture = Mixture::new(dim, masses, diameters, fractions, phi, alpha, delta, chi)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        let config = DsmcConfig {
-            particles,
-            seed,
-            initial_temperatures,
-            sample_interval,
-            histogram_bins,
-            histogram_max_speed,
-            histogram_from_collisions,
-        };
+        let mut config = DsmcConfig::new(particles, seed, initial_temperatures, sample_interval);
+        config.histogram_bins = histogram_bins.unwrap_or(config.histogram_bins);
+        config.histogram_max_speed = histogram_max_speed.unwrap_or(config.histogram_max_speed);
+        config.histogram_from_collisions = histogram_from_collisions.unwrap_or(config.histogram_from_collisions);
         let inner = Dsmc::new(&mixture, &config).map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(PyDsmc { inner })
     }
@@ -66,10 +78,17 @@ impl PyDsmc {
     /// pending signal is handled (Ctrl-C stops the run there: the run stays valid and can be
     /// continued). Returns `(stop, interrupted)` with `stop` one of "collisions", "time",
     /// "stalled" (no collision can happen any more), "oversampled" (the time per collision grew
-    /// without bound: see `Stop::Oversampled`) or "interrupted".
-    #[pyo3(signature = (collision_limit, time_limit=f64::INFINITY, chunk=1 << 20))]
-    fn advance(&mut self, py: Python<'_>, collision_limit: u64, time_limit: f64, chunk: u64) -> PyResult<(String, bool)> {
+    /// without bound: see `Stop::Oversampled`) or "interrupted". `time_limit` None: no limit.
+    #[pyo3(signature = (collision_limit, time_limit=None, chunk=1 << 20))]
+    fn advance(
+        &mut self,
+        py: Python<'_>,
+        collision_limit: u64,
+        time_limit: Option<f64>,
+        chunk: u64,
+    ) -> PyResult<(String, bool)> {
         let chunk = chunk.max(1);
+        let time_limit = time_limit.unwrap_or(f64::INFINITY);
         loop {
             let target = collision_limit.min(self.inner.total_collisions().saturating_add(chunk));
             let inner = &mut self.inner;
@@ -88,6 +107,41 @@ impl PyDsmc {
                 }
             }
         }
+    }
+
+    /// The complete state with `metadata` (any text; the Python layer stores JSON there) as
+    /// the bytes of one deltamix checkpoint.
+    fn checkpoint<'py>(&self, py: Python<'py>, metadata: &str) -> Bound<'py, PyBytes> {
+        PyBytes::new(py, &self.inner.checkpoint(metadata))
+    }
+
+    /// `(engine, metadata)` from the bytes of `checkpoint()`; continuing the engine is
+    /// bit-identical to continuing the one saved. Raises ValueError for a damaged checkpoint,
+    /// one of another engine, or one whose state is inconsistent.
+    #[staticmethod]
+    fn restore(data: &[u8]) -> PyResult<(Self, String)> {
+        let (inner, metadata) = Dsmc::restore(data).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok((PyDsmc { inner }, metadata))
+    }
+
+    /// True if both engines are in the same state, every bit of it.
+    fn same_state(&self, other: &PyDsmc) -> bool {
+        self.inner.same_state(&other.inner)
+    }
+
+    /// The configuration: particles, seed, initial_temperatures, sample_interval,
+    /// histogram_bins, histogram_max_speed, histogram_from_collisions.
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.inner.config();
+        let d = PyDict::new(py);
+        d.set_item("particles", c.particles)?;
+        d.set_item("seed", c.seed)?;
+        d.set_item("initial_temperatures", c.initial_temperatures)?;
+        d.set_item("sample_interval", c.sample_interval)?;
+        d.set_item("histogram_bins", c.histogram_bins)?;
+        d.set_item("histogram_max_speed", c.histogram_max_speed)?;
+        d.set_item("histogram_from_collisions", c.histogram_from_collisions)?;
+        Ok(d)
     }
 
     /// Total collisions done.
@@ -141,27 +195,16 @@ impl PyDsmc {
         Ok(Array2::from_shape_vec((s, s), self.inner.collisions()).map_err(shape_error)?.into_pyarray(py))
     }
 
+    /// A copy of the samples recorded since the last `take_samples()` (all of them if none),
+    /// as `take_samples()` gives them, leaving them in the engine.
+    fn samples<'py>(&self, py: Python<'py>) -> PyResult<SampleArrays<'py>> {
+        samples_arrays(py, self.inner.species(), self.inner.samples().clone())
+    }
+
     /// Hands over the samples recorded since the last call: `(time (n,), partial_temperatures
     /// (n, s), kurtosis (n, s), collisions (n, s, s) cumulative per pair)`.
-    #[allow(clippy::type_complexity)]
-    fn take_samples<'py>(
-        &mut self,
-        py: Python<'py>,
-    ) -> PyResult<(
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray2<f64>>,
-        Bound<'py, PyArray2<f64>>,
-        Bound<'py, PyArray3<u64>>,
-    )> {
-        let s = self.inner.species();
-        let samples = self.inner.take_samples();
-        let n = samples.len();
-        Ok((
-            Array1::from_vec(samples.time).into_pyarray(py),
-            Array2::from_shape_vec((n, s), samples.partial_temperatures).map_err(shape_error)?.into_pyarray(py),
-            Array2::from_shape_vec((n, s), samples.kurtosis).map_err(shape_error)?.into_pyarray(py),
-            Array3::from_shape_vec((n, s, s), samples.collisions).map_err(shape_error)?.into_pyarray(py),
-        ))
+    fn take_samples<'py>(&mut self, py: Python<'py>) -> PyResult<SampleArrays<'py>> {
+        samples_arrays(py, self.inner.species(), self.inner.take_samples())
     }
 
     /// Current velocities (N, d) and species (N,), particles grouped by species.
@@ -196,7 +239,23 @@ impl PyDsmc {
     }
 }
 
+/// Every default of the DSMC engine's configuration (`deltamix_core::dsmc::DsmcConfig`), and
+/// of the run plan the Python layer applies: `sample_interval_mean_free_times` (samples every
+/// this many mean free times of the initial state) and `histogram_from` (the histograms from
+/// this fraction of the run's collisions on).
+#[pyfunction]
+fn dsmc_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("histogram_bins", DsmcConfig::DEFAULT_HISTOGRAM_BINS)?;
+    d.set_item("histogram_max_speed", DsmcConfig::DEFAULT_HISTOGRAM_MAX_SPEED)?;
+    d.set_item("histogram_from_collisions", DsmcConfig::DEFAULT_HISTOGRAM_FROM_COLLISIONS)?;
+    d.set_item("sample_interval_mean_free_times", DEFAULT_SAMPLE_INTERVAL_MEAN_FREE_TIMES)?;
+    d.set_item("histogram_from", DEFAULT_HISTOGRAM_FROM_FRACTION)?;
+    Ok(d)
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyDsmc>()?;
+    m.add_function(wrap_pyfunction!(dsmc_defaults, m)?)?;
     Ok(())
 }

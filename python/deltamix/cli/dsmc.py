@@ -1,4 +1,5 @@
-"""``deltamix dsmc SYSTEM.toml --particles N --collisions-per-particle C [--seed S] [--json]``:
+"""``deltamix dsmc SYSTEM.toml --particles N --collisions-per-particle C [--seed S] [--json]
+[--checkpoint FILE] [--resume FILE]``:
 a DSMC run of the homogeneous Enskog equation (:mod:`deltamix.engines.dsmc`), its steady
 averages as a table or one JSON object."""
 
@@ -10,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .. import __version__
-from .common import add_run_arguments, load_system, run_simulation
+from .common import add_run_arguments, run_inputs, run_simulation
 
 if TYPE_CHECKING:
     from ..engines.results import SimulationResult
@@ -18,7 +19,7 @@ if TYPE_CHECKING:
 
 def add_command(commands) -> None:
     """Adds ``deltamix dsmc SYSTEM.toml --particles N --collisions-per-particle C [--seed S]
-    [--json]`` to the CLI's subparsers."""
+    [--json] [--checkpoint FILE] [--resume FILE]`` to the CLI's subparsers."""
     parser = commands.add_parser("dsmc", help="DSMC of the homogeneous Enskog equation (steady T*, γ_i, κ_i)")
     add_run_arguments(parser)
     parser.set_defaults(handler=command_dsmc)
@@ -50,11 +51,16 @@ def _table(result: SimulationResult) -> str:
 def command_dsmc(args) -> int:
     from ..engines.dsmc import run  # here, not at the top: `import deltamix.cli` loads no engine (nor scipy)
 
-    system = load_system(args.system)
+    system, particles = run_inputs(args)
+
+    def interruption(result: SimulationResult) -> str:
+        where = f"; checkpoint written to {args.checkpoint}" if args.checkpoint else " (no --checkpoint: state not saved)"
+        return f"; the averages above cover what was done{where}"
+
     return run_simulation(
         args,
-        lambda: run(system, args.particles, args.collisions_per_particle, seed=args.seed,
-                    progress=sys.stderr.isatty()),
+        lambda: run(system, particles, args.collisions_per_particle, seed=args.seed,
+                    progress=sys.stderr.isatty(), checkpoint=args.checkpoint, resume=args.resume),
         _table,
-        lambda result: "; the averages above cover what was done",
+        interruption,
     )
