@@ -14,12 +14,9 @@ DOCS = Path(__file__).resolve().parent.parent / "docs"
 
 
 def _core_function(name):
-    core = pytest.importorskip("deltamix._core")
-    function = getattr(core, name, None)
-    if function is None:
-        # TODO(merge of issue 17): remove this skip; the bindings add these functions.
-        pytest.skip(f"deltamix._core.{name} arrives with the redesign (issue 17), not merged yet")
-    return function
+    from deltamix import _core
+
+    return getattr(_core, name)
 
 
 def documented_defaults(page: str) -> dict:

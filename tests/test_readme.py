@@ -3,7 +3,6 @@ and each in a fresh namespace, inside a temporary directory (files it writes lan
 every ```toml block must be a valid deltamix System. The examples are kept small (a few
 seconds in all)."""
 
-import importlib.util
 import re
 from pathlib import Path
 
@@ -23,18 +22,6 @@ PYTHON = _blocks("python")
 TOML = _blocks("toml")
 
 
-def _new_layout():
-    # The README is written against the redesign's API (issue 17: dsmc.Simulation, result.T_star,
-    # deltamix.engines); before that layout is merged its Python cannot run.
-    # TODO(merge of issue 17): remove this skip.
-    try:
-        found = importlib.util.find_spec("deltamix.engines") is not None
-    except ImportError:
-        found = False
-    if not found:
-        pytest.skip("the README's Python uses the layout of issue 17 (deltamix.engines), not merged yet")
-
-
 def test_the_readme_has_examples():
     assert PYTHON, "README.md has no ```python block"
     assert TOML, "README.md has no ```toml block"
@@ -42,7 +29,6 @@ def test_the_readme_has_examples():
 
 @pytest.mark.parametrize("index", range(len(PYTHON)), ids=lambda i: f"python-block-{i + 1}")
 def test_python_block_runs(index, tmp_path, monkeypatch):
-    _new_layout()
     monkeypatch.chdir(tmp_path)
     code = compile(PYTHON[index], f"README.md, python block {index + 1}", "exec")
     exec(code, {"__name__": "__readme__"})

@@ -7,6 +7,13 @@ import numpy.typing as npt
 
 __version__: str
 
+def md_defaults() -> Dict[str, Any]:
+    """Every default of the MD engine's configuration (Rust `MdConfig::new`); None: automatic."""
+
+def md_auto_choices(dim: int, phi: float) -> Dict[str, Any]:
+    """The automatic choices of the MD engine at (dim, phi): cells per particle, neighbour shell
+    (None: cells with crossing events), the pair test of the cell scans."""
+
 def dsmc_defaults() -> Dict[str, Any]:
     """Every default of the DSMC engine's configuration and of the run plan (Rust)."""
 
@@ -101,21 +108,26 @@ class MdSimulation:
         delta: List[float],
         chi: List[float],
         particles: int,
-        seed: int = 0,
-        temperature: float = 1.0,
-        sample_interval: float = 1.0,
-        placement: str = "auto",
-        melt_collisions_per_particle: float = 50.0,
-        gr_every: int = 10,
-        gr_range: float = 3.0,
-        gr_bins: int = 300,
-        cells_per_particle: float = 0.0,
-    ) -> None: ...
+        seed: Optional[int] = None,
+        temperature: Optional[float] = None,
+        sample_interval: Optional[float] = None,
+        placement: Optional[str] = None,
+        melt_collisions_per_particle: Optional[float] = None,
+        gr_every: Optional[int] = None,
+        gr_range: Optional[float] = None,
+        gr_bins: Optional[int] = None,
+        cells_per_particle: Optional[float] = None,
+        neighbour_shell: Optional[float] = None,
+    ) -> None:
+        """None: the engine's default (`md_defaults()`); for `cells_per_particle` and
+        `neighbour_shell` the automatic choice (`md_auto_choices(dim, phi)`); a shell of 0
+        means cells with crossing events, > 0 neighbour lists of that shell."""
+    def checkpoint(self, metadata: str) -> bytes:
+        """The complete state (particles, clocks, calendar, RNG, accumulators, series), with
+        `metadata`, as one deltamix checkpoint."""
     @staticmethod
-    def from_bytes(data: bytes) -> "MdSimulation":
-        """Restores `to_bytes()`; ValueError for truncated or foreign data."""
-    def to_bytes(self) -> bytes:
-        """The complete state (particles, clocks, calendar, RNG, accumulators, series)."""
+    def restore(data: bytes) -> Tuple["MdSimulation", str]:
+        """(simulation, metadata) from `checkpoint()`; ValueError for a damaged or inconsistent one."""
     def run(self, collisions: Optional[int] = None, time: Optional[float] = None) -> Tuple[int, bool]:
         """(collisions done, frozen); GIL released; KeyboardInterrupt between chunks on Ctrl-C."""
     @property

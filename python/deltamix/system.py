@@ -118,6 +118,8 @@ class System:
         Contact values χ_ij to use instead of the built-in model (Jenkins–Mancini eq. 3.6 in 2D,
         BMCSL in 3D).
 
+    Notes
+    -----
     Every array attribute is a read-only numpy array; a System never changes after it is built
     (use :meth:`replace` for a modified copy). Invalid input raises :class:`SystemError`, whose
     message names the field and the allowed range.

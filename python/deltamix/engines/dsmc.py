@@ -67,7 +67,7 @@ __all__ = [
 ]
 
 #: The engine's defaults, read from Rust (``deltamix._core.dsmc_defaults()``): the speed
-#: histograms' ``histogram_bins`` bins of c = |v|/v_th,i on [0, ``histogram_max_speed``), from
+#: histograms' ``histogram_bins`` bins of ``c = |v|/v_th,i`` on [0, ``histogram_max_speed``), from
 #: ``histogram_from_collisions`` on; samples every ``sample_interval_mean_free_times`` mean free
 #: times of the initial state; in :func:`run`, the histograms from the fraction
 #: ``histogram_from`` of the collisions on.

@@ -47,7 +47,7 @@ def steady_state(system: System, approximation: str = "maxwellian") -> SteadySta
     kurtoses in ``kurtosis`` (:func:`deltamix.theory.sonine.steady_state`); ``"sonine2"`` adds the
     sixth-moment equations ``η*_i = 0`` too, with the third Sonine coefficients in ``a3``. Raises
     :class:`NoSteadyStateError` when every Δ_ij is 0 (cooling forever), when every α_ij is 1
-    (heating forever), or if no solution with max |ζ*_i| < 1e-10 is found.
+    (heating forever), or if no solution with ``max |ζ*_i| < 1e-10`` is found.
     """
     return steady_states([system], approximation=approximation)[0]
 

@@ -29,7 +29,7 @@ class SteadyState:
 
     ``T_star`` = T/(m̄Δ²/2); ``gamma`` γ_i = T_i/T (Σ x_i γ_i = 1); ``temperatures`` T_i/(m̄Δ²/2)
     = γ_i T*; ``T_ratio`` T_1/T_2 (s = 2, else None); ``temperature_ratios`` T_i/T_j (s, s);
-    ``chi`` the χ_ij used; ``residual`` max_i |ζ*_i| at the solution; ``kurtosis`` the predicted
+    ``chi`` the χ_ij used; ``residual`` ``max_i |ζ*_i|`` at the solution; ``kurtosis`` the predicted
     κ_i (Sonine approximations only, else None); ``a3`` the third Sonine coefficients a3_i
     (second Sonine approximation only, else None).
     """
