@@ -239,6 +239,27 @@ def test_cli_md_json_has_the_dsmc_keys_and_the_md_extras(tmp_path):
     assert json.loads(resumed.stdout)["collisions"] == 6000
 
 
+def test_cli_md_resume_takes_the_system_and_n_from_the_checkpoint(tmp_path):
+    toml = tmp_path / "case3.toml"
+    case_three(0.05).save(toml)
+    first = _cli("md", toml, "--particles", 300, "--collisions-per-particle", 10, "--seed", 3, "--json",
+                 "--checkpoint", tmp_path / "c.ckpt")
+    assert first.returncode == 0, first.stderr
+    given = _cli("md", toml, "--particles", 300, "--collisions-per-particle", 10, "--json", "--resume", tmp_path / "c.ckpt")
+    bare = _cli("md", "--collisions-per-particle", 10, "--json", "--resume", tmp_path / "c.ckpt")
+    assert given.returncode == 0 and bare.returncode == 0, given.stderr + bare.stderr
+    with_system, without = json.loads(given.stdout), json.loads(bare.stdout)
+    for data in (with_system, without):
+        data.pop("wall_seconds")
+    assert without == with_system and without["collisions"] == 3000 and without["system"] == json.loads(first.stdout)["system"]
+    other = _cli("md", toml, "--particles", 301, "--collisions-per-particle", 10, "--resume", tmp_path / "c.ckpt")
+    assert other.returncode == 2 and other.stderr.count("\n") == 1 and "particles" in other.stderr
+    fresh = _cli("md", "--collisions-per-particle", 10)
+    assert fresh.returncode == 2 and "SYSTEM" in fresh.stderr and fresh.stdout == ""
+    no_n = _cli("md", toml, "--collisions-per-particle", 10)
+    assert no_n.returncode == 2 and "--particles" in no_n.stderr
+
+
 def test_cli_md_elastic_reports_null_T_star(tmp_path):
     toml = tmp_path / "elastic.toml"
     monodisperse(2, 0.2).save(toml)
