@@ -5,12 +5,14 @@
 
 use crate::collision::PairRule;
 use crate::error::Error;
+use serde::{Deserialize, Serialize};
 
 /// An `s`-component Δ-model mixture in `dim` dimensions.
 ///
 /// Matrices are `s×s`, row-major, symmetric. `chi` holds the contact values `χ_ij` the Enskog
 /// collision frequencies use (all ones in the Boltzmann limit); MD ignores it.
-#[derive(Clone, Debug, PartialEq)]
+/// Checkpoints save it field by field (serde) and check it again on restore ([`Mixture::validated`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Mixture {
     pub dim: usize,
     pub masses: Vec<f64>,
@@ -82,6 +84,11 @@ impl Mixture {
     }
 
     /// Number of species `s`.
+    /// The same mixture, checked as [`Mixture::new`] checks one (for a decoded checkpoint).
+    pub fn validated(self) -> Result<Self, Error> {
+        Mixture::new(self.dim, self.masses, self.diameters, self.fractions, self.phi, self.alpha, self.delta, self.chi)
+    }
+
     pub fn species(&self) -> usize {
         self.masses.len()
     }

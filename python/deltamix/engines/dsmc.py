@@ -49,15 +49,14 @@ from scipy import special
 from .. import __version__, theory
 from .._core import Dsmc as _Engine
 from .._core import dsmc_defaults
-from .._files import write_atomically as _atomic_write  # temporary file, fsync, rename
 from ..system import System
-from .md import CheckpointError
+from . import checkpoint as _checkpoint
+from .checkpoint import CheckpointError
 from .progress import CollisionProgress
 from .results import SimulationResult, TimeSeries
 
 __all__ = [
     "Simulation",
-    "CheckpointError",
     "DEFAULTS",
     "run",
     "VelocityDistribution",
@@ -308,33 +307,28 @@ class Simulation:
 
     def save_checkpoint(self, path: Union[str, Path]) -> None:
         """Writes the checkpoint atomically (temporary file, fsync, rename)."""
-        _atomic_write(Path(path), self.checkpoint_bytes())
+        _checkpoint.write(path, self.checkpoint_bytes())
 
     @classmethod
     def from_checkpoint_bytes(cls, data: bytes) -> "Simulation":
+        engine, metadata, system = _checkpoint.decode(_Engine.restore, data)
         try:
-            engine, text = _Engine.restore(bytes(data))
-            metadata = json.loads(text)
             if metadata.get("format") != _CHECKPOINT_FORMAT:
                 raise ValueError(f"not a {_CHECKPOINT_FORMAT} checkpoint")
-            system = System.from_dict(metadata["system"])
             if system.dim != engine.dim or system.species != len(engine.species_counts):
                 raise ValueError("the system does not match the engine's state")
+            simulation = cls.__new__(cls)
+            simulation._setup(engine, system, wall_seconds=float(metadata["wall_seconds"]),
+                              interrupted=bool(metadata["interrupted"]), stop=metadata["stop"],
+                              plan=dict(metadata["plan"]))
         except (ValueError, KeyError, TypeError) as error:
             raise CheckpointError(f"checkpoint: unreadable ({error})") from None
-        simulation = cls.__new__(cls)
-        simulation._setup(engine, system, wall_seconds=float(metadata["wall_seconds"]),
-                          interrupted=bool(metadata["interrupted"]), stop=metadata["stop"], plan=dict(metadata["plan"]))
         return simulation
 
     @classmethod
     def load_checkpoint(cls, path: Union[str, Path]) -> "Simulation":
         """Restores a simulation written by :meth:`save_checkpoint`."""
-        try:
-            data = Path(path).read_bytes()
-        except OSError as error:
-            raise CheckpointError(f"checkpoint: cannot read {path}: {error.strerror}") from None
-        return cls.from_checkpoint_bytes(data)
+        return cls.from_checkpoint_bytes(_checkpoint.read(path))
 
     # -- result -----------------------------------------------------------------------------------
 

@@ -41,6 +41,8 @@ from .. import __version__
 from .._core import MdSimulation
 from .._files import write_atomically as _atomic_write  # temporary file, fsync, rename
 from ..system import System
+from . import checkpoint as _checkpoint
+from .checkpoint import CheckpointError
 from .results import SimulationResult, TimeSeries
 
 __all__ = [
@@ -50,17 +52,12 @@ __all__ = [
     "pair_correlations",
     "contact_values",
     "HOMOGENEITY_THRESHOLD",
-    "CheckpointError",
 ]
 
 #: A state is flagged inhomogeneous when the steady-state average of S(k_min) (total or of any
 #: species) exceeds this. An ideal gas has S = 1 and a homogeneous hard-core fluid S(k→0) < 1;
 #: clusters or demixing at the box scale make it grow with the system size.
 HOMOGENEITY_THRESHOLD = 3.0
-
-
-class CheckpointError(ValueError):
-    """A checkpoint file that cannot be read (missing, truncated, not a deltamix MD checkpoint)."""
 
 
 def _unit_sphere_volume(dim: int) -> float:
@@ -417,19 +414,11 @@ class Simulation:
 
     def save_checkpoint(self, path: Union[str, Path]) -> None:
         """Writes the checkpoint atomically (temporary file, fsync, rename)."""
-        _atomic_write(Path(path), self.checkpoint_bytes())
+        _checkpoint.write(path, self.checkpoint_bytes())
 
     @classmethod
     def from_checkpoint_bytes(cls, data: bytes) -> "Simulation":
-        try:
-            engine, header = MdSimulation.restore(data)
-        except ValueError as error:
-            raise CheckpointError(str(error)) from None
-        try:
-            meta = json.loads(header)
-            system = System.from_dict(meta["system"])
-        except (ValueError, KeyError) as error:
-            raise CheckpointError(f"checkpoint: unreadable ({error})") from None
+        engine, meta, system = _checkpoint.decode(MdSimulation.restore, data)
         simulation = cls.__new__(cls)
         simulation._setup(engine, system, wall_seconds=float(meta.get("wall_seconds", 0.0)),
                           interrupted=bool(meta.get("interrupted", False)))
@@ -438,11 +427,7 @@ class Simulation:
     @classmethod
     def load_checkpoint(cls, path: Union[str, Path]) -> "Simulation":
         """Restores a simulation written by :meth:`save_checkpoint`."""
-        try:
-            data = Path(path).read_bytes()
-        except OSError as error:
-            raise CheckpointError(f"checkpoint: cannot read {path}: {error.strerror}") from None
-        return cls.from_checkpoint_bytes(data)
+        return cls.from_checkpoint_bytes(_checkpoint.read(path))
 
     # -- measurements -------------------------------------------------------------------------
 

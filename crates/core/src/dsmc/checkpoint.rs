@@ -26,19 +26,6 @@ use serde::{Deserialize, Serialize};
 /// The kind of the DSMC checkpoints in the [`crate::checkpoint`] container.
 pub(super) const KIND: &str = "dsmc";
 
-/// The mixture, field by field.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub(super) struct MixtureState {
-    pub(super) dim: usize,
-    masses: Vec<f64>,
-    diameters: Vec<f64>,
-    fractions: Vec<f64>,
-    phi: f64,
-    alpha: Vec<f64>,
-    delta: Vec<f64>,
-    chi: Vec<f64>,
-}
-
 /// The changing part of one species' majorant.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 struct MajorantState {
@@ -70,7 +57,7 @@ struct BatchState {
 /// The saved state of a run (either dimension).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub(super) struct DsmcState {
-    pub(super) mixture: MixtureState,
+    pub(super) mixture: Mixture,
     config: DsmcConfig,
     /// Flat, N·d.
     velocities: Vec<f64>,
@@ -121,18 +108,8 @@ fn batch_state(batch: &Batch) -> BatchState {
 
 impl<const D: usize> DsmcEngine<D> {
     pub(super) fn state(&self) -> DsmcState {
-        let m = &self.mixture;
         DsmcState {
-            mixture: MixtureState {
-                dim: m.dim,
-                masses: m.masses.clone(),
-                diameters: m.diameters.clone(),
-                fractions: m.fractions.clone(),
-                phi: m.phi,
-                alpha: m.alpha.clone(),
-                delta: m.delta.clone(),
-                chi: m.chi.clone(),
-            },
+            mixture: self.mixture.clone(),
             config: self.config.clone(),
             velocities: self.velocities.iter().flatten().copied().collect(),
             majorants: self
@@ -166,12 +143,10 @@ impl<const D: usize> DsmcEngine<D> {
 
     /// The engine of a decoded state, once every size and index in it is checked.
     pub(super) fn from_state(state: DsmcState) -> Result<Self> {
-        let m = state.mixture;
-        if m.dim != D {
-            return Err(invalid(format!("dim {} in a {D}-dimensional engine", m.dim)));
+        if state.mixture.dim != D {
+            return Err(invalid(format!("dim {} in a {D}-dimensional engine", state.mixture.dim)));
         }
-        let mixture = Mixture::new(m.dim, m.masses, m.diameters, m.fractions, m.phi, m.alpha, m.delta, m.chi)
-            .map_err(|e| invalid(format!("mixture: {e}")))?;
+        let mixture = state.mixture.validated().map_err(|e| invalid(format!("mixture: {e}")))?;
         let config = state.config;
         let counts = config.validate(&mixture).map_err(|e| invalid(format!("configuration: {e}")))?;
         let (s, n) = (mixture.species(), config.particles);

@@ -35,14 +35,7 @@ pub const KIND: &str = "md";
 /// vectors).
 #[derive(Serialize, Deserialize)]
 pub(crate) struct SavedState {
-    dim: usize,
-    masses: Vec<f64>,
-    diameters: Vec<f64>,
-    fractions: Vec<f64>,
-    phi: f64,
-    alpha: Vec<f64>,
-    delta: Vec<f64>,
-    chi: Vec<f64>,
+    mixture: Mixture,
     config: MdConfig,
     /// `(α, Δ)` of the rules in force, `s×s` (elastic while melting, the system's after).
     rules: Vec<(f64, f64)>,
@@ -120,7 +113,7 @@ impl<const D: usize> MdEngine<D> {
 
 impl SavedState {
     pub(crate) fn dim(&self) -> usize {
-        self.dim
+        self.mixture.dim
     }
 
     pub(crate) fn of<const D: usize>(engine: &MdEngine<D>) -> Self {
@@ -144,14 +137,7 @@ impl SavedState {
         };
         let lists = &engine.lists;
         SavedState {
-            dim: D,
-            masses: m.masses.clone(),
-            diameters: m.diameters.clone(),
-            fractions: m.fractions.clone(),
-            phi: m.phi,
-            alpha: m.alpha.clone(),
-            delta: m.delta.clone(),
-            chi: m.chi.clone(),
+            mixture: m.clone(),
             config: engine.config.clone(),
             rules: engine.rules.iter().map(|r| (r.alpha, r.delta)).collect(),
             box_len: engine.box_len,
@@ -178,11 +164,10 @@ impl SavedState {
 
     /// The engine, once every size, index and link is checked.
     pub(crate) fn into_engine<const D: usize>(self) -> Result<MdEngine<D>> {
-        if self.dim != D {
-            return Err(Error::Checkpoint(format!("checkpoint: holds a {}-dimensional state, expected {D}", self.dim)));
+        if self.mixture.dim != D {
+            return Err(Error::Checkpoint(format!("checkpoint: holds a {}-dimensional state, expected {D}", self.mixture.dim)));
         }
-        let mixture = Mixture::new(D, self.masses, self.diameters, self.fractions, self.phi, self.alpha, self.delta, self.chi)
-            .map_err(|e| Error::Checkpoint(format!("checkpoint: invalid mixture: {e}")))?;
+        let mixture = self.mixture.validated().map_err(|e| Error::Checkpoint(format!("checkpoint: invalid mixture: {e}")))?;
         let s = mixture.species();
         let config = self.config;
         config.validate().map_err(|e| Error::Checkpoint(format!("checkpoint: invalid configuration: {e}")))?;
