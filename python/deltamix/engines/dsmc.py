@@ -128,10 +128,10 @@ class Simulation:
     """A DSMC run that can be continued, checkpointed and restored.
 
     ``Simulation(system, particles, seed=...)`` draws the initial state; :meth:`run` continues
-    it; :meth:`result` gives the :class:`~deltamix.results.SimulationResult` of what was run so
-    far (the one :func:`run` returns); :meth:`save_checkpoint` / :meth:`load_checkpoint` keep the
-    whole run (engine, samples, bookkeeping) in one file, and continuing a restored run is
-    bit-identical to never having stopped. Arguments as in :func:`run`; ``None`` means the
+    it; :meth:`result` gives the :class:`~deltamix.engines.results.SimulationResult` of what was
+    run so far (the one :func:`run` returns); :meth:`save_checkpoint` and
+    :meth:`load_checkpoint` keep the whole run (engine, samples, bookkeeping) in one file, and
+    continuing a restored run is bit-identical to never having stopped. Arguments as in :func:`run`; ``None`` means the
     engine's default (:data:`DEFAULTS`, read from Rust).
 
     ``collisions_per_particle`` plans the run (``round(C N/2)`` collisions, which
@@ -339,7 +339,8 @@ class Simulation:
     # -- result -----------------------------------------------------------------------------------
 
     def result(self) -> SimulationResult:
-        """The :class:`~deltamix.results.SimulationResult` of the run so far (see :func:`run`)."""
+        """The :class:`~deltamix.engines.results.SimulationResult` of the run so far (see
+        :func:`run`)."""
         engine = self._engine
         config = self.config()
         collisions = int(engine.collisions)
