@@ -2,7 +2,7 @@
 //! quadrature of the cooling rates) use the very rule the engines use.
 
 use deltamix_core::collision::PairRule;
-use numpy::{PyArray2, PyArrayMethods, PyReadonlyArray2, ToPyArray};
+use numpy::{PyArray2, PyReadonlyArray2, ToPyArray};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
