@@ -54,6 +54,7 @@ from . import checkpoint as _checkpoint
 from .checkpoint import CheckpointError
 from .progress import CollisionProgress
 from .results import SimulationResult, TimeSeries
+from .simulation import EngineSimulation, read_only
 
 __all__ = [
     "Simulation",
@@ -114,16 +115,11 @@ def _check_positive(name: str, value) -> float:
     return float(value)
 
 
-def _read_only(array: np.ndarray) -> np.ndarray:
-    array.flags.writeable = False
-    return array
-
-
 #: What a checkpoint's metadata says it is (the engine's state is the container's payload).
 _CHECKPOINT_FORMAT = "deltamix dsmc.Simulation 1"
 
 
-class Simulation:
+class Simulation(EngineSimulation):
     """A DSMC run that can be continued, checkpointed and restored.
 
     ``Simulation(system, particles, seed=...)`` draws the initial state; :meth:`run` continues
@@ -242,36 +238,18 @@ class Simulation:
     # -- state ----------------------------------------------------------------------------------
 
     @property
-    def particles(self) -> int:
-        return self._engine.particles
-
-    @property
-    def dim(self) -> int:
-        return self._engine.dim
-
-    @property
     def seed(self) -> int:
         return int(self._engine.config()["seed"])
 
     @property
-    def time(self) -> float:
-        """Time now (that of the last candidate event), in the system's time unit."""
-        return self._engine.time
-
-    @property
-    def collisions(self) -> int:
-        """Pair collisions so far."""
-        return self._engine.collisions
-
-    @property
     def velocities(self) -> np.ndarray:
         """Velocities now, shape (N, d), particles grouped by species (read-only)."""
-        return _read_only(self._engine.velocities()[0])
+        return read_only(self._engine.velocities()[0])
 
     @property
     def species(self) -> np.ndarray:
         """Species index of each particle, shape (N,) (read-only)."""
-        return _read_only(self._engine.velocities()[1].astype(np.int64))
+        return read_only(self._engine.velocities()[1].astype(np.int64))
 
     @property
     def species_counts(self) -> np.ndarray:
@@ -281,10 +259,6 @@ class Simulation:
         """The engine's configuration (particles, seed, initial_temperatures, sample_interval,
         histogram_bins, histogram_max_speed, histogram_from_collisions)."""
         return dict(self._engine.config())
-
-    def same_state(self, other: "Simulation") -> bool:
-        """True if both engines are in exactly the same state (every bit)."""
-        return self._engine.same_state(other._engine)
 
     def series(self) -> TimeSeries:
         """The samples taken so far: T_i, κ_i and cumulative collisions per pair at each time."""
@@ -305,10 +279,6 @@ class Simulation:
         }
         return self._engine.checkpoint(json.dumps(metadata))
 
-    def save_checkpoint(self, path: Union[str, Path]) -> None:
-        """Writes the checkpoint atomically (temporary file, fsync, rename)."""
-        _checkpoint.write(path, self.checkpoint_bytes())
-
     @classmethod
     def from_checkpoint_bytes(cls, data: bytes) -> "Simulation":
         engine, metadata, system = _checkpoint.decode(_Engine.restore, data)
@@ -324,11 +294,6 @@ class Simulation:
         except (ValueError, KeyError, TypeError) as error:
             raise CheckpointError(f"checkpoint: unreadable ({error})") from None
         return simulation
-
-    @classmethod
-    def load_checkpoint(cls, path: Union[str, Path]) -> "Simulation":
-        """Restores a simulation written by :meth:`save_checkpoint`."""
-        return cls.from_checkpoint_bytes(_checkpoint.read(path))
 
     # -- result -----------------------------------------------------------------------------------
 

@@ -44,6 +44,7 @@ from ..system import System
 from . import checkpoint as _checkpoint
 from .checkpoint import CheckpointError
 from .results import SimulationResult, TimeSeries
+from .simulation import EngineSimulation, read_only
 
 __all__ = [
     "Simulation",
@@ -171,7 +172,7 @@ def _default_temperature(system: System) -> float:
         return unit
 
 
-class Simulation:
+class Simulation(EngineSimulation):
     """A stateful event-driven MD simulation of ``system`` with ``particles`` particles.
 
     Parameters
@@ -289,23 +290,6 @@ class Simulation:
     # -- state ----------------------------------------------------------------------------------
 
     @property
-    def particles(self) -> int:
-        return self._engine.particles
-
-    @property
-    def dim(self) -> int:
-        return self._engine.dim
-
-    @property
-    def time(self) -> float:
-        return self._engine.time
-
-    @property
-    def collisions(self) -> int:
-        """Pair collisions so far."""
-        return self._engine.collisions
-
-    @property
     def collisions_per_particle(self) -> float:
         return 2.0 * self._engine.collisions / self._engine.particles
 
@@ -327,18 +311,18 @@ class Simulation:
 
     @property
     def positions(self) -> np.ndarray:
-        """Positions now, shape (N, d), in ``[0, L)``."""
-        return self._engine.positions()
+        """Positions now, shape (N, d), in ``[0, L)`` (read-only)."""
+        return read_only(self._engine.positions())
 
     @property
     def velocities(self) -> np.ndarray:
-        """Velocities, shape (N, d)."""
-        return self._engine.velocities()
+        """Velocities now, shape (N, d) (read-only)."""
+        return read_only(self._engine.velocities())
 
     @property
     def species(self) -> np.ndarray:
-        """Species index of each particle, shape (N,)."""
-        return self._engine.species()
+        """Species index of each particle, shape (N,) (read-only)."""
+        return read_only(self._engine.species())
 
     @property
     def species_counts(self) -> np.ndarray:
@@ -359,10 +343,6 @@ class Simulation:
     def check_invariants(self) -> None:
         """Raises RuntimeError if an internal invariant of the engine is broken."""
         self._engine.check_invariants()
-
-    def same_state(self, other: "Simulation") -> bool:
-        """True if both engines are in exactly the same state (every bit)."""
-        return self._engine.same_state(other._engine)
 
     def config(self) -> dict:
         return dict(self._engine.config())
@@ -412,10 +392,6 @@ class Simulation:
         })
         return self._engine.checkpoint(meta)
 
-    def save_checkpoint(self, path: Union[str, Path]) -> None:
-        """Writes the checkpoint atomically (temporary file, fsync, rename)."""
-        _checkpoint.write(path, self.checkpoint_bytes())
-
     @classmethod
     def from_checkpoint_bytes(cls, data: bytes) -> "Simulation":
         engine, meta, system = _checkpoint.decode(MdSimulation.restore, data)
@@ -423,11 +399,6 @@ class Simulation:
         simulation._setup(engine, system, wall_seconds=float(meta.get("wall_seconds", 0.0)),
                           interrupted=bool(meta.get("interrupted", False)))
         return simulation
-
-    @classmethod
-    def load_checkpoint(cls, path: Union[str, Path]) -> "Simulation":
-        """Restores a simulation written by :meth:`save_checkpoint`."""
-        return cls.from_checkpoint_bytes(_checkpoint.read(path))
 
     # -- measurements -------------------------------------------------------------------------
 
