@@ -65,8 +65,8 @@ def test_vary_with_a_valid_range(system_file):
 
 BAD_SYSTEMS = [
     ("alpha = 0.7", "alpha = 1.5", "collisions.alpha"),
-    ("mass = 2.0", "mass = -2.0", "species[1].mass"),
-    ("diameter = 1.0\nfraction = 0.5\n[collisions]", "diameter = 0.0\nfraction = 0.5\n[collisions]", "species[1].diameter"),
+    ("mass = 2.0", "mass = -2.0", "species 2.mass"),
+    ("diameter = 1.0\nfraction = 0.5\n[collisions]", "diameter = 0.0\nfraction = 0.5\n[collisions]", "species 2.diameter"),
     ("fraction = 0.5\n[collisions]", "fraction = 0.6\n[collisions]", "species.fraction"),
     ("phi = 0.1", "phi = 0.95", "phi"),
     ("delta = [[1.0, 1.0], [1.0, 1.0]]", "delta = [[1.0, 2.0], [1.0, 1.0]]", "collisions.delta"),

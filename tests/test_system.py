@@ -117,11 +117,11 @@ FAULTS = [
     (dict(alpha=0.0), "collisions.alpha", r"\(0, 1\]"),
     (dict(alpha=-0.5), "collisions.alpha", r"\(0, 1\]"),
     (dict(delta=-1.0), "collisions.delta", ">= 0"),
-    (dict(masses=[1.0, 0.0]), "species[1].mass", "> 0"),
-    (dict(masses=[-1.0, 1.0]), "species[0].mass", "> 0"),
-    (dict(diameters=[1.0, -2.0]), "species[1].diameter", "> 0"),
+    (dict(masses=[1.0, 0.0]), "species 2.mass", "> 0"),
+    (dict(masses=[-1.0, 1.0]), "species 1.mass", "> 0"),
+    (dict(diameters=[1.0, -2.0]), "species 2.diameter", "> 0"),
     (dict(fractions=[0.5, 0.6]), "species.fraction", "sum to 1"),
-    (dict(fractions=[1.2, -0.2]), "species[1].fraction", "> 0"),
+    (dict(fractions=[1.2, -0.2]), "species 2.fraction", "> 0"),
     (dict(alpha=[[0.9, 0.8], [0.7, 0.9]]), "collisions.alpha", "symmetric"),
     (dict(delta=[[1.0, 2.0], [0.0, 1.0]]), "collisions.delta", "symmetric"),
     (dict(delta=[[1.0, 2.0, 3.0], [2.0, 1.0, 3.0]]), "collisions.delta", "2×2"),
@@ -150,18 +150,23 @@ def test_phi_max_is_the_densest_packing():
     System([1.0], [1.0], [1.0], dim=2, phi=0.906)  # just below: accepted
 
 
-def test_fraction_tolerance_is_1e_9():
+def test_fraction_tolerance_is_1e_6_and_renormalises():
+    # issue 19: 0.333333 three times is accepted (the tolerance was 1e-9), renormalised to sum to 1.
+    system = System([1.0, 1.0, 1.0], [1.0, 1.0, 1.0], [0.333333] * 3)
+    assert system.fractions.sum() == pytest.approx(1.0, abs=1e-15)
+    np.testing.assert_allclose(system.fractions, 1 / 3, rtol=1e-15)
+    assert System.from_toml(system.to_toml()) == system  # the renormalised fractions round-trip
     System([1.0, 1.0], [1.0, 1.0], [0.5, 0.5 + 5e-10])
-    with pytest.raises(SystemError, match="sum to 1"):
-        System([1.0, 1.0], [1.0, 1.0], [0.5, 0.5 + 5e-9])
+    with pytest.raises(SystemError, match="sum to 1.*got a sum of 1.000002"):
+        System([1.0, 1.0], [1.0, 1.0], [0.5, 0.5 + 2e-6])
 
 
 @pytest.mark.parametrize("text, field", [
     (BINARY_TOML.replace("[collisions]", "[collisions]\nalpah = 0.5"), "collisions.alpah"),
-    (BINARY_TOML.replace("mass = 2.0", "mass = 2.0\nmas = 1.0"), "species[1].mas"),
+    (BINARY_TOML.replace("mass = 2.0", "mass = 2.0\nmas = 1.0"), "species 2.mas"),
     ("temperature = 1.0\n" + BINARY_TOML, "temperature"),
     (BINARY_TOML.replace("dim = 2", ""), "dim"),
-    (BINARY_TOML.replace("mass = 2.0", ""), "species[1].mass"),
+    (BINARY_TOML.replace("mass = 2.0", ""), "species 2.mass"),
     (BINARY_TOML.replace("alpha = 0.7", 'alpha = "high"'), "collisions.alpha"),
     ("dim = 2\nspecies = [", "toml"),
 ])

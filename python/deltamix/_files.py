@@ -17,7 +17,8 @@ import shutil
 from pathlib import Path
 from typing import IO, Iterator, Optional, Union
 
-__all__ = ["atomic_path", "atomic_open", "write_atomically", "copy_atomically", "fsync_directory"]
+__all__ = ["atomic_path", "atomic_open", "write_atomically", "copy_atomically", "fsync_directory",
+           "apply_umask"]
 
 PathLike = Union[str, os.PathLike]
 
@@ -35,6 +36,14 @@ def fsync_directory(path: PathLike) -> None:
         os.fsync(descriptor)
     finally:
         os.close(descriptor)
+
+
+def apply_umask(path: PathLike) -> None:
+    """Gives a file another library created (e.g. gsd, which uses ``0o640``) the mode of a new
+    file of this process, ``0o666 & ~umask``."""
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
 
 
 def _temporary_beside(path: Path) -> Path:

@@ -46,8 +46,9 @@ __all__ = ["System", "SystemError", "PHI_MAX", "FRACTION_TOLERANCE", "contact_va
 
 #: Densest packing fractions: hexagonal disks, FCC spheres. ``phi`` must lie in ``[0, PHI_MAX[dim])``.
 PHI_MAX = {2: math.pi / (2.0 * math.sqrt(3.0)), 3: math.pi / (3.0 * math.sqrt(2.0))}
-#: How far the mole fractions may sum away from 1.
-FRACTION_TOLERANCE = 1e-9
+#: How far the mole fractions may sum away from 1 (``0.333333`` three times is accepted); within
+#: it they are renormalised to sum to 1 exactly, beyond it refused.
+FRACTION_TOLERANCE = 1e-6
 
 MatrixLike = Union[float, Sequence[Sequence[float]], np.ndarray]
 
@@ -60,33 +61,55 @@ class SystemError(ValueError):
         super().__init__(f"{field}: {message}")
 
 
+def _plain(value: Any) -> str:
+    """A value as a message shows it: numbers plain (``2.0``, never ``np.float64(2.0)``),
+    anything else by its repr."""
+    if isinstance(value, (bool, np.bool_)):
+        return repr(bool(value))
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    return repr(value)
+
+
+def _species_field(i: int, name: str = "") -> str:
+    """The field of species ``i`` (0-based here) as messages name it: counted from 1, as the
+    tables, ``--vary`` and the docs count species."""
+    return f"species {i + 1}" + (f".{name}" if name else "")
+
+
 def _number(field: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise SystemError(field, f"must be a number, got {value!r}")
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise SystemError(field, f"must be a number, got {_plain(value)}")
     value = float(value)
     if not math.isfinite(value):
-        raise SystemError(field, f"must be finite, got {value!r}")
+        raise SystemError(field, f"must be finite, got {_plain(value)}")
     return value
 
 
 def _matrix(field: str, value: Any, s: int) -> np.ndarray:
-    """A scalar (common value) or a symmetric s×s nested list, as a read-only float array."""
+    """A scalar (common value) or a symmetric s×s nested list, as a read-only float array.
+    Entries are named in messages as ``--vary`` names them, ``alpha_12`` (species from 1)."""
+    entry = field.rsplit(".", 1)[-1]
     if isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool):
         matrix = np.full((s, s), _number(field, value))
     else:
         try:
             rows = [list(row) for row in value]
         except TypeError:
-            raise SystemError(field, f"must be a number or an {s}×{s} list of numbers, got {value!r}") from None
+            raise SystemError(field, f"must be a number or an {s}×{s} list of numbers, got {_plain(value)}") from None
         if len(rows) != s or any(len(row) != s for row in rows):
             shape = f"{len(rows)} rows of lengths {[len(r) for r in rows]}"
             raise SystemError(field, f"must be a number or an {s}×{s} matrix (s = {s} species), got {shape}")
-        matrix = np.array([[_number(f"{field}[{i}][{j}]", x) for j, x in enumerate(row)] for i, row in enumerate(rows)])
+        matrix = np.array([[_number(f"{field} ({entry}_{i + 1}{j + 1})", x) for j, x in enumerate(row)]
+                           for i, row in enumerate(rows)])
     for i in range(s):
         for j in range(i + 1, s):
             if matrix[i, j] != matrix[j, i]:
                 raise SystemError(
-                    field, f"must be symmetric, but [{i}][{j}] = {matrix[i, j]!r} and [{j}][{i}] = {matrix[j, i]!r}"
+                    field, f"must be symmetric, but {entry}_{i + 1}{j + 1} = {_plain(matrix[i, j])} and "
+                           f"{entry}_{j + 1}{i + 1} = {_plain(matrix[j, i])}"
                 )
     matrix.setflags(write=False)
     return matrix
@@ -104,7 +127,10 @@ class System:
     Parameters
     ----------
     masses, diameters, fractions : sequences of length ``s``
-        ``m_i > 0``, ``σ_i > 0`` and mole fractions ``x_i > 0`` summing to 1 (within 1e-9).
+        ``m_i > 0``, ``σ_i > 0`` and mole fractions ``x_i > 0`` summing to 1 within 1e-6
+        (:data:`FRACTION_TOLERANCE`; e.g. ``0.333333`` three times). Within that tolerance the
+        fractions are renormalised, ``x_i / Σ x_j`` (when the sum is off by more than 1e-12), so that :attr:`fractions` sums to 1 to
+        rounding; a sum further from 1 is refused with the sum in the message.
     dim : int
         2 (disks) or 3 (spheres).
     phi : float
@@ -138,7 +164,7 @@ class System:
         chi: Optional[MatrixLike] = None,
     ):
         if isinstance(dim, bool) or not isinstance(dim, (int, np.integer)) or dim not in (2, 3):
-            raise SystemError("dim", f"must be 2 or 3, got {dim!r}")
+            raise SystemError("dim", f"must be 2 or 3, got {_plain(dim)}")
         self._dim = int(dim)
         lengths = {len(masses), len(diameters), len(fractions)}
         if len(lengths) != 1:
@@ -148,39 +174,45 @@ class System:
             raise SystemError("species", "at least one species is required")
         for name, values in (("mass", masses), ("diameter", diameters), ("fraction", fractions)):
             for i, value in enumerate(values):
-                if _number(f"species[{i}].{name}", value) <= 0.0:
-                    raise SystemError(f"species[{i}].{name}", f"must be > 0, got {value!r}")
+                if _number(_species_field(i, name), value) <= 0.0:
+                    raise SystemError(_species_field(i, name), f"must be > 0, got {_plain(value)}")
         total = float(sum(float(x) for x in fractions))
-        if abs(total - 1.0) > FRACTION_TOLERANCE:
-            raise SystemError("species.fraction", f"mole fractions must sum to 1 (within {FRACTION_TOLERANCE}), got {total!r}")
+        if abs(total - 1.0) > FRACTION_TOLERANCE + 1e-12:  # + rounding: 0.333333 × 3 is 1e-6 off
+            raise SystemError("species.fraction", f"mole fractions must sum to 1 (within {FRACTION_TOLERANCE:g}), "
+                                                  f"got a sum of {total:.12g}")
         self._masses = _readonly(masses)
         self._diameters = _readonly(diameters)
+        fractions = np.array([float(x) for x in fractions])
+        if abs(total - 1.0) > 1e-12:  # a visible shortfall (0.333333 × 3); rounding-level sums are kept as given
+            fractions = fractions / total
         self._fractions = _readonly(fractions)
 
         phi = _number("phi", phi)
         phi_max = PHI_MAX[self._dim]
         if not 0.0 <= phi < phi_max:
-            raise SystemError("phi", f"must be in [0, {phi_max:.6f}) for dim = {self._dim} (densest packing), got {phi!r}")
+            raise SystemError("phi", f"must be in [0, {phi_max:.6f}) for dim = {self._dim} (densest packing), got {_plain(phi)}")
         self._phi = phi
 
         self._alpha = _matrix("collisions.alpha", alpha, s)
         if np.any(self._alpha <= 0.0) or np.any(self._alpha > 1.0):
             bad = self._alpha[(self._alpha <= 0.0) | (self._alpha > 1.0)][0]
-            raise SystemError("collisions.alpha", f"must be in (0, 1], got {float(bad)!r}")
+            raise SystemError("collisions.alpha", f"must be in (0, 1], got {_plain(bad)}")
         self._delta = _matrix("collisions.delta", delta, s)
         if np.any(self._delta < 0.0):
-            raise SystemError("collisions.delta", f"must be >= 0, got {float(self._delta[self._delta < 0.0][0])!r}")
+            raise SystemError("collisions.delta", f"must be >= 0, got {_plain(self._delta[self._delta < 0.0][0])}")
         self._chi_user = None
         if chi is not None:
             self._chi_user = _matrix("chi", chi, s)
             if np.any(self._chi_user <= 0.0):
-                raise SystemError("chi", f"must be > 0, got {float(self._chi_user[self._chi_user <= 0.0][0])!r}")
+                raise SystemError("chi", f"must be > 0, got {_plain(self._chi_user[self._chi_user <= 0.0][0])}")
 
     # -- construction from and to files ---------------------------------------------------
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "System":
-        """Builds a System from the nested mapping of a system file (TOML or JSON); unknown keys are refused."""
+        """Builds a System from the nested mapping of a system file (TOML or JSON); unknown keys
+        are refused, and so is a missing ``[collisions]`` table or a missing ``alpha`` or
+        ``delta`` in it (no default is filled in: a file without them describes no granular gas)."""
         if not isinstance(data, Mapping):
             raise SystemError("system", "must be a table/object")
         _refuse_unknown("system", data, {"dim", "phi", "species", "collisions", "chi"})
@@ -193,24 +225,29 @@ class System:
         masses, diameters, fractions = [], [], []
         for i, entry in enumerate(species):
             if not isinstance(entry, Mapping):
-                raise SystemError(f"species[{i}]", "must be a table with mass, diameter, fraction")
-            _refuse_unknown(f"species[{i}]", entry, {"mass", "diameter", "fraction"})
+                raise SystemError(_species_field(i), "must be a table with mass, diameter, fraction")
+            _refuse_unknown(_species_field(i), entry, {"mass", "diameter", "fraction"})
             for key, target in (("mass", masses), ("diameter", diameters), ("fraction", fractions)):
                 if key not in entry:
-                    raise SystemError(f"species[{i}].{key}", "is required")
-                target.append(_number(f"species[{i}].{key}", entry[key]))
-        collisions = data.get("collisions", {})
+                    raise SystemError(_species_field(i, key), "is required")
+                target.append(_number(_species_field(i, key), entry[key]))
+        if "collisions" not in data:
+            raise SystemError("collisions", "table missing: give alpha and delta ([collisions] alpha = ..., delta = ...)")
+        collisions = data["collisions"]
         if not isinstance(collisions, Mapping):
             raise SystemError("collisions", "must be a table with alpha and delta")
         _refuse_unknown("collisions", collisions, {"alpha", "delta"})
+        for required in ("alpha", "delta"):
+            if required not in collisions:
+                raise SystemError(f"collisions.{required}", "is required (a number, or a symmetric s×s matrix)")
         return cls(
             masses,
             diameters,
             fractions,
             dim=data["dim"],
             phi=data.get("phi", 0.0),
-            alpha=collisions.get("alpha", 1.0),
-            delta=collisions.get("delta", 0.0),
+            alpha=collisions["alpha"],
+            delta=collisions["delta"],
             chi=data.get("chi"),
         )
 

@@ -80,6 +80,17 @@ def positive_float():
 
 # -- shared by the simulation commands (md, dsmc) ---------------------------------------------------
 
+#: The engines' parameter names as the command line spells them, for their messages.
+_OPTIONS = {"collisions_per_particle": "--collisions-per-particle", "particles": "--particles",
+            "seed": "--seed", "resume": "--resume", "checkpoint": "--checkpoint", "snapshots": "--snapshots",
+            "snapshot_every": "--snapshot-every", "gij": "--gij"}
+
+
+def _as_option(message: str) -> str:
+    """An engine's ValueError message with its leading parameter name spelled as the option."""
+    name, colon, rest = message.partition(":")
+    return f"{_OPTIONS[name]}:{rest}" if colon and name in _OPTIONS else message
+
 
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     """The arguments every simulation command starts with:
@@ -92,8 +103,8 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                         help="number of simulated particles (>= 2; not needed with --resume)")
     parser.add_argument("--collisions-per-particle", type=positive_float(), required=True, metavar="C",
                         help="run length: each particle takes part in C collisions on average, C·N/2 in all (> 0)")
-    parser.add_argument("--seed", type=positive_int(0), default=0, metavar="S",
-                        help="random seed (>= 0, default 0)")
+    parser.add_argument("--seed", type=positive_int(0), default=None, metavar="S",
+                        help="random seed (>= 0, default 0; a resumed run keeps the checkpoint's)")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--checkpoint", metavar="FILE", help="write the complete state at the end and on Ctrl-C")
     parser.add_argument("--resume", metavar="FILE",
@@ -108,6 +119,10 @@ def run_inputs(args) -> "tuple[System | None, int | None]":
         raise UsageError(f"--resume: no such file: {args.resume}")
     if args.checkpoint is not None and not Path(args.checkpoint).resolve().parent.is_dir():
         raise UsageError(f"--checkpoint: directory does not exist: {Path(args.checkpoint).resolve().parent}")
+    if args.seed is not None and args.seed >= 2**64:
+        raise UsageError(f"--seed: must be an integer in [0, 2^64), got {args.seed}")
+    if args.resume is None and args.seed is None:
+        args.seed = 0
     if args.resume is None:
         if args.system is None:
             raise UsageError("SYSTEM.toml: required (or --resume FILE to continue a checkpoint)")
@@ -117,22 +132,44 @@ def run_inputs(args) -> "tuple[System | None, int | None]":
     return system, args.particles
 
 
+def state_lines(result: "SimulationResult") -> "list[str]":
+    """The table's lines for the homogeneous cooling state (every Δ_ij = 0, a cooling gas):
+    Haff's law and the cooling rate per collision instead of T*; none for any other run."""
+    if result.temperature_unit is not None or not result.homogeneous_cooling:
+        return []
+    haff = result.haff
+    return [
+        "  state     : homogeneous cooling (every Δ_ij = 0): no steady state, so no T*; Haff's law instead",
+        f"  Haff fit  : T(t) = T0/(1 + t/t0)^2, T0 = {haff['T0']:.6g} ± {haff['T0_err']:.2g}, "
+        f"t0 = {haff['t0']:.6g} ± {haff['t0_err']:.2g}",
+        f"  cooling   : zeta* = -d ln T per collision per particle = {haff['zeta_per_collision']:.6g} "
+        f"± {haff['zeta_per_collision_err']:.2g}  (zeta(t) = -d ln T/dt = 2/(t0 + t))",
+    ]
+
+
 def run_simulation(args, simulate: Callable[[], "SimulationResult"],
                    table: Callable[["SimulationResult"], str],
                    interruption: Callable[["SimulationResult"], str]) -> int:
     """Runs the simulation command ``args.command``: ``simulate()`` gives its result, a ValueError
     from it (bad parameters, refused before anything is written) is a UsageError, a RuntimeError
     (the run cannot give a result: the collision rate vanished, or the time per collision grew
-    without bound) one line on stderr and EXIT_NO_RESULT. The result goes to stdout as one JSON
+    without bound) one line on stderr and EXIT_NO_RESULT, and so is a result whose temperature
+    grows (or, driven, still falls) without a steady state (``result.no_steady_state``; with
+    ``--json`` its JSON, status and no averages, still goes to stdout). The result goes to stdout as one JSON
     object (``--json``) or as ``table(result)``; an interrupted run adds one line on stderr,
     ``interrupted after N collisions`` followed by ``interruption(result)``, and exits with
     EXIT_INTERRUPTED."""
     try:
         result = simulate()
     except ValueError as error:
-        raise UsageError(str(error)) from None
+        raise UsageError(_as_option(str(error))) from None
     except RuntimeError as error:
         sys.stderr.write(f"deltamix {args.command}: {error}\n")
+        return EXIT_NO_RESULT
+    if result.no_steady_state is not None:  # a state that does not exist: no table, no averages
+        if args.json:
+            print(result.to_json())
+        sys.stderr.write(f"deltamix {args.command}: {result.no_steady_state}\n")
         return EXIT_NO_RESULT
     print(result.to_json() if args.json else table(result))
     if result.interrupted:

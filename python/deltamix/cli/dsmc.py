@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .. import __version__
-from .common import add_run_arguments, run_inputs, run_simulation
+from .common import add_run_arguments, run_inputs, run_simulation, state_lines
 
 if TYPE_CHECKING:
     from ..engines.results import SimulationResult
@@ -32,6 +32,7 @@ def _table(result: SimulationResult) -> str:
              f"{result.collisions} collisions ({state}) in {result.wall_seconds:.1f} s, seed {result.seed} "
              f"(d = {system.dim}, s = {system.species}, φ = {system.phi:g})",
              f"  averaged from t = {result.averaged_from_time:.6g} (sample {result.start} of {len(result.series)})"]
+    lines += state_lines(result)
     if result.T_star is not None:
         lines.append(f"  T*        = {result.T_star:.6g} ± {result.T_star_err:.2g}")
         alpha = system.alpha

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .. import __version__
-from .common import UsageError, add_run_arguments, positive_float, run_inputs, run_simulation
+from .common import UsageError, add_run_arguments, positive_float, run_inputs, run_simulation, state_lines
 
 if TYPE_CHECKING:
     from ..engines.results import SimulationResult
@@ -47,8 +47,8 @@ def _table(result: SimulationResult) -> str:
         f"  collisions    = {result.collisions} ({result.parameters['collisions_per_particle']:.6g} per particle), "
         f"time = {result.parameters['time']:.6g}, wall = {result.wall_seconds:.3g} s",
         f"  averaged from t = {result.averaged_from_time:.6g} (sample {result.start} of {len(result.series)})",
-        f"  T*            = {value('T_star')}",
     ]
+    lines += state_lines(result) or [f"  T*            = {value('T_star')}"]
     if system.species == 2:
         lines.append(f"  T_1/T_2       = {value('T_ratio')}")
     lines.append(f"  Z = P/(nT)    = {value('compressibility_factor')}")
@@ -81,7 +81,10 @@ def command_md(args) -> int:
         raise UsageError(f"{args.system}: phi: MD needs a solid fraction > 0 (the box size follows from it), got {system.phi!r}")
     if args.snapshot_every is not None and args.snapshots is None:
         raise UsageError("--snapshot-every: needs --snapshots FILE.gsd")
-    for option, path in (("--snapshots", args.snapshots), ("--gij", args.gij)):
+    for option, path, suffix, what in (("--snapshots", args.snapshots, ".gsd", "a GSD trajectory"),
+                                       ("--gij", args.gij, ".csv", "CSV")):
+        if path is not None and Path(path).suffix.lower() != suffix:
+            raise UsageError(f"{option}: writes {what}: the file name must end in {suffix}, got {path}")
         if path is not None and not Path(path).resolve().parent.is_dir():
             raise UsageError(f"{option}: directory does not exist: {Path(path).resolve().parent}")
 

@@ -29,8 +29,15 @@ def add_command(commands) -> None:
     parser.set_defaults(handler=command_theory)
 
 
+def _grid_value(value: float) -> float:
+    """A grid value to 12 significant digits, so that 0.4 + 0.05·k is 0.695 and not
+    0.6950000000000001, in the CSV and in the system computed alike."""
+    return float(f"{float(value):.12g}")
+
+
 def parse_vary(text: str):
-    """``NAME=START:STOP:COUNT[:log]`` → (name, values)."""
+    """``NAME=START:STOP:COUNT[:log]`` → (name, values); the values rounded to 12 significant
+    digits (:func:`_grid_value`), as the CSV prints them."""
     if "=" not in text:
         raise UsageError(f"--vary: expected NAME=START:STOP:COUNT[:log], got {text!r}")
     name, spec = text.split("=", 1)
@@ -46,8 +53,8 @@ def parse_vary(text: str):
     if len(parts) == 4:
         if start <= 0 or stop <= 0:
             raise UsageError("--vary: a log range needs START > 0 and STOP > 0")
-        return name, np.geomspace(start, stop, count)
-    return name, np.linspace(start, stop, count)
+        return name, np.array([_grid_value(v) for v in np.geomspace(start, stop, count)])
+    return name, np.array([_grid_value(v) for v in np.linspace(start, stop, count)])
 
 
 def _format_row(cells: Sequence[str], widths: Sequence[int]) -> str:
@@ -91,7 +98,16 @@ def _theory_table(result: theory.SteadyState) -> str:
 
 
 def _sweep_rows(system: System, name: str, values: np.ndarray, approximation: str) -> List[dict]:
-    """One row per value; a value without a steady state gets a row with its reason in ``note``."""
+    """One row per value; a value without a steady state gets a row with its reason in ``note``.
+    ``alpha`` or ``delta`` (the common value) is refused on a file that gives that matrix with
+    unequal entries: it would replace the matrix; its entries ``alpha_IJ`` can be varied."""
+    if name in ("alpha", "delta"):
+        matrix = getattr(system, name)
+        if not np.all(matrix == matrix.flat[0]):
+            s = system.species
+            entries = ", ".join(f"{name}_{i + 1}{j + 1}" for i in range(s) for j in range(i, s))
+            raise UsageError(f"--vary {name}: the file gives an {'α' if name == 'alpha' else 'Δ'} matrix; vary one "
+                             f"entry ({entries}) or give a scalar {name} in the file")
     try:
         systems = [system.with_parameter(name, float(v)) for v in values]
     except SystemError as error:

@@ -52,6 +52,7 @@ from .._core import dsmc_defaults
 from ..system import System
 from . import checkpoint as _checkpoint
 from .checkpoint import CheckpointError
+from .limits import check_memory, planned_collisions
 from .progress import CollisionProgress
 from .results import SimulationResult, TimeSeries
 
@@ -159,7 +160,7 @@ class Simulation:
         plan: dict = {}
         if collisions_per_particle is not None:
             collisions_per_particle = _check_positive("collisions_per_particle", collisions_per_particle)
-            total = max(1, int(round(collisions_per_particle * particles / 2)))
+            total = planned_collisions(collisions_per_particle, particles)
             if histogram_from is None:
                 histogram_from = DEFAULTS["histogram_from"]
             if not (isinstance(histogram_from, (int, float)) and 0.0 <= histogram_from <= 1.0):
@@ -185,6 +186,7 @@ class Simulation:
         sample_interval = _check_positive("sample_interval", sample_interval)
         if histogram_from_collisions is not None:
             histogram_from_collisions = _check_count("histogram_from_collisions", histogram_from_collisions, 0)
+        check_memory("dsmc", system.dim, particles)
         core = system.core_arguments()
         engine = _Engine(
             core["dim"], core["masses"], core["diameters"], core["fractions"], core["phi"], core["alpha"],
@@ -373,7 +375,7 @@ def run(
     system: Optional[System],
     particles: Optional[int],
     collisions_per_particle: float,
-    seed: int = 0,
+    seed: Optional[int] = None,
     sample_interval: Optional[float] = None,
     initial_temperatures: Optional[Sequence[float]] = None,
     progress: bool = False,
@@ -392,8 +394,9 @@ def run(
         ``N ≥ 2``; every species must get at least one particle (``round(x_i N) ≥ 1``).
     collisions_per_particle : float
         ``C > 0``: the run does ``round(C N/2)`` collisions (more, when resumed).
-    seed : int
-        ``0 ≤ seed < 2⁶⁴``.
+    seed : int, optional
+        ``0 ≤ seed < 2⁶⁴`` (default 0). A resumed run keeps its checkpoint's: a different seed
+        is refused (ValueError naming ``seed``).
     sample_interval : float, optional
         Time between samples (system time unit); default: half the mean free time of the
         initial state, ``1/(2 ω₀)`` with ω₀ = :func:`mean_collision_frequency`.
@@ -409,7 +412,7 @@ def run(
     resume : path, optional
         Continue the run of this checkpoint instead of starting anew, for ``round(C N/2)``
         more collisions, as MD does. The system and N are the checkpoint's (``system`` and
-        ``particles`` may be None; given, they must equal them); ``seed``, ``sample_interval``,
+        ``particles`` may be None; given, they must equal them); ``seed`` (None or the same), ``sample_interval``,
         ``initial_temperatures`` and ``histogram_from`` are the checkpoint's. A run of C1 + C2
         and a run of C1 resumed for C2 give the same result, bit for bit (wall time aside; the
         histograms keep the start the first plan gave them when the total changes).
@@ -444,8 +447,11 @@ def run(
         if particles is not None and simulation.particles != particles:
             raise ValueError(f"particles: the checkpoint {resume} has N = {simulation.particles}, got {particles}")
         particles = simulation.particles
+        if seed is not None and seed != simulation.seed:
+            raise ValueError(f"seed: a resumed run continues its checkpoint's random stream, seed {simulation.seed}; "
+                             f"got {seed}: leave the seed out (or give the checkpoint's)")
         simulation.interrupted = False
-        total = simulation.collisions + max(1, int(round(collisions_per_particle * particles / 2)))
+        total = simulation.collisions + planned_collisions(collisions_per_particle, particles)
         if simulation.plan.get("collisions") != total:
             first = simulation.config()["histogram_from_collisions"]
             simulation.plan.update(collisions=total, collisions_per_particle=2.0 * total / particles,
@@ -453,8 +459,8 @@ def run(
     else:
         if system is None or particles is None:
             raise ValueError("system, particles: both are needed unless a run is resumed from a checkpoint")
-        total = max(1, int(round(collisions_per_particle * particles / 2)))
-        simulation = Simulation(system, particles, seed=seed, initial_temperatures=initial_temperatures,
+        total = planned_collisions(collisions_per_particle, particles)
+        simulation = Simulation(system, particles, seed=0 if seed is None else seed, initial_temperatures=initial_temperatures,
                                 sample_interval=sample_interval, collisions_per_particle=collisions_per_particle,
                                 histogram_from=histogram_from)
 

@@ -39,10 +39,12 @@ import numpy as np
 
 from .. import __version__
 from .._core import MdSimulation
+from .._files import apply_umask
 from .._files import write_atomically as _atomic_write  # temporary file, fsync, rename
 from ..system import System
 from . import checkpoint as _checkpoint
 from .checkpoint import CheckpointError
+from .limits import check_memory, planned_collisions
 from .results import SimulationResult, TimeSeries
 
 __all__ = [
@@ -251,6 +253,7 @@ class Simulation:
         def given(value, kind):  # None stays None: the engine's default (deltamix._core.md_defaults())
             return None if value is None else kind(value)
 
+        check_memory("md", system.dim, int(particles))
         arguments = system.core_arguments()
         engine = MdSimulation(
             arguments["dim"], arguments["masses"], arguments["diameters"], arguments["fractions"], arguments["phi"],
@@ -402,6 +405,8 @@ class Simulation:
         frame.particles.mass = self.system.masses[species].astype(np.float32)
         with gsd.hoomd.open(str(path), mode) as trajectory:
             trajectory.append(frame)
+        if mode == "w":  # gsd creates its files 0o640: the user's umask decides, as for every other file
+            apply_umask(path)
 
     def checkpoint_bytes(self) -> bytes:
         """The complete state (engine, system, bookkeeping) as bytes: the engine's checkpoint
@@ -526,7 +531,7 @@ def run(
     system: Optional[System],
     particles: Optional[int],
     collisions_per_particle: float,
-    seed: int = 0,
+    seed: Optional[int] = None,
     *,
     snapshots: Optional[Union[str, Path]] = None,
     snapshot_every: Optional[float] = None,
@@ -541,7 +546,8 @@ def run(
 
     ``resume``: continue the checkpoint instead of starting anew (the system and N are the
     checkpoint's: ``system`` and ``particles`` may be None, and where given must equal them;
-    ``seed`` and ``options`` are those of the checkpoint);
+    ``seed`` (None, default 0 for a fresh run; a different one is refused) and ``options`` are
+    those of the checkpoint);
     ``C`` more collisions per particle are run. ``checkpoint``: written (atomically) at the end,
     and on Ctrl-C, after which the interrupted result is returned (``interrupted = True``).
     ``snapshots``: a GSD file, a frame every ``snapshot_every`` collisions per particle (default:
@@ -561,11 +567,16 @@ def run(
         if particles is not None and simulation.particles != particles:
             raise ValueError(f"particles: the checkpoint {resume} has N = {simulation.particles}, got {particles}")
         particles = simulation.particles
+        if seed is not None and seed != simulation.seed:
+            raise ValueError(f"seed: a resumed run continues its checkpoint's random stream, seed {simulation.seed}; "
+                             f"got {seed}: leave the seed out (or give the checkpoint's)")
+        planned_collisions(collisions_per_particle, particles)
         simulation.interrupted = False
     else:
         if system is None or particles is None:
             raise ValueError("system, particles: both are needed unless a run is resumed from a checkpoint")
-        simulation = Simulation(system, particles, seed=seed, **options)
+        planned_collisions(collisions_per_particle, particles)  # refused before anything is allocated
+        simulation = Simulation(system, particles, seed=0 if seed is None else seed, **options)
     total = int(round(collisions_per_particle * particles / 2.0))
     chunk = max(1, total // 100)
     if snapshots is not None and snapshot_every is not None:

@@ -16,7 +16,8 @@ from typing import Any, Dict, Optional
 import numpy as np
 
 from ..system import System
-from .statistics import SteadyStateEstimate, detect_steady_state, steady_state_average
+from .statistics import (SteadyStateEstimate, TemperatureTrend, detect_steady_state, haff_fit,
+                         steady_state_average, temperature_trend)
 
 __all__ = ["SimulationResult", "TimeSeries"]
 
@@ -84,6 +85,15 @@ class SimulationResult:
     arrays; None where undefined: T* without any Δ_ij, T_1/T_2 unless s = 2), and the average of
     every scalar extra series by its name (MD: ``compressibility_factor``, ...). ``averages()``
     gives them all as one dict of plain numbers and lists, the keys of :meth:`to_json`.
+
+    A run reports only a state that exists. ``status`` ("steady", "heating" or "cooling") is
+    judged from the trend of T(t) (:func:`~deltamix.engines.statistics.temperature_trend`):
+    a gas that heats, or cools while driven (some Δ_ij > 0), has no averages (every one None;
+    ``no_steady_state`` says why, and the command line exits 1). Without any Δ_ij the cooling
+    gas is the homogeneous cooling state, a valid answer: T* is None and ``haff`` holds the fit
+    of Haff's law ``T = T0/(1 + t/t0)²`` and the cooling rate per collision ζ* with errors
+    (:func:`~deltamix.engines.statistics.haff_fit`); γ_i, T_1/T_2 and κ_i, steady in that state,
+    are averaged as usual.
     """
 
     system: System
@@ -101,6 +111,56 @@ class SimulationResult:
     def __post_init__(self):
         if self.start is None:
             self.start = detect_steady_state(self.total_temperature_series()) if len(self.series) else 0
+
+    # -- the state: steady, heating, or cooling ---------------------------------------------
+
+    @property
+    def trend(self) -> TemperatureTrend:
+        """The trend of T(t) over the second half of the run (see :mod:`.statistics`)."""
+        key = (id(self.series), len(self.series))
+        cached = self.__dict__.get("_cached_trend")
+        if cached is None or cached[0] != key:
+            cached = (key, temperature_trend(self.series.time, self.total_temperature_series(),
+                                              driven=self.system.delta_scale > 0))
+            self.__dict__["_cached_trend"] = cached
+        return cached[1]
+
+    @property
+    def status(self) -> str:
+        """"steady", "heating" or "cooling": the trend of T(t) (:attr:`trend`)."""
+        return self.trend.status
+
+    @property
+    def homogeneous_cooling(self) -> bool:
+        """True for a cooling run without any Δ_ij: the homogeneous cooling state, reported by
+        :attr:`haff` instead of T*."""
+        return self.status == "cooling" and self.system.delta_scale == 0.0
+
+    @property
+    def no_steady_state(self) -> Optional[str]:
+        """Why the run reports no state (a gas heating, or cooling while driven), or None."""
+        trend = self.trend
+        if trend.status == "steady" or self.homogeneous_cooling:
+            return None
+        where = (f"T changed ×{trend.change:.3g} between t = {trend.window[0]:.4g} and {trend.window[1]:.4g} "
+                 f"(d ln T/dt = {trend.slope:.3g} ± {trend.error:.2g})")
+        if trend.status == "heating":
+            why = ("every α_ij is 1, so the energy injected by Δ is never dissipated" if np.all(self.system.alpha == 1.0)
+                   else "the injected energy outgrows the dissipation")
+            return f"the temperature grows without bound: {where}; {why}, and no steady state exists"
+        return (f"the temperature is still falling with some Δ_ij > 0: {where}; the run has not reached its steady "
+                "state: run longer, or start nearer it")
+
+    @property
+    def haff(self) -> Optional[dict]:
+        """Haff's law fitted to a homogeneous cooling run (``T0``, ``t0``, ``zeta_per_collision``,
+        each with ``_err``, and ``samples``), else None."""
+        if not self.homogeneous_cooling:
+            return None
+        collisions = self.series.collisions
+        upper = np.triu(np.ones(collisions.shape[1:], dtype=bool))
+        per_particle = 2.0 * collisions[:, upper].sum(axis=1) / float(self.parameters["particles"])
+        return haff_fit(self.series.time, self.total_temperature_series(), per_particle)
 
     # -- series derived from the partial temperatures ---------------------------------------
 
@@ -174,6 +234,13 @@ class SimulationResult:
         unit = self.temperature_unit
         s = self.system.species
         out: dict = {}
+        if self.no_steady_state is not None:  # no state to average: every key, None
+            for name in ("T_star", "temperatures", "gamma", "T_ratio", "kurtosis"):
+                out[name] = out[f"{name}_err"] = None
+            for name, values in self.series.extra.items():
+                if np.asarray(values).ndim == 1:
+                    out[name] = out[f"{name}_err"] = None
+            return out
         if unit is None:
             out["T_star"] = out["T_star_err"] = None
             out["temperatures"] = out["temperatures_err"] = None
@@ -215,7 +282,14 @@ class SimulationResult:
             "averaged_from_sample": int(self.start),
             "averaged_from_time": self.averaged_from_time,
             "host": platform.node(),
+            "status": self.status,
+            "trend": {"dlnT_dt": self.trend.slope, "dlnT_dt_err": self.trend.error, "change": self.trend.change,
+                      "window": list(self.trend.window)},
         }
+        if self.no_steady_state is not None:
+            data["no_steady_state"] = self.no_steady_state
+        if self.homogeneous_cooling:
+            data["haff"] = self.haff
         data.update(self.averages())
         data.update(self.extra)
         if include_series:
@@ -232,6 +306,7 @@ class SimulationResult:
         known = {
             "method", "version", "seed", "parameters", "system", "collisions", "wall_seconds", "interrupted",
             "samples", "averaged_from_sample", "averaged_from_time", "host", "series",
+            "status", "trend", "no_steady_state", "haff",
         }
         averages = set(cls._average_keys(data))
         return cls(

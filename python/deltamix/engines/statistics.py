@@ -20,6 +20,9 @@ __all__ = [
     "detect_steady_state",
     "steady_state_average",
     "SteadyStateEstimate",
+    "TemperatureTrend",
+    "temperature_trend",
+    "haff_fit",
 ]
 
 
@@ -94,3 +97,112 @@ def steady_state_average(series: np.ndarray, start: Optional[int] = None) -> Ste
     n = tail.size
     error = float(np.sqrt(g * tail.var(ddof=1) / n)) if n > 1 else float("nan")
     return SteadyStateEstimate(float(tail.mean()), error, int(start), g, n / g)
+
+
+# -- states that are not steady: the trend of T(t), and the homogeneous cooling state -------------
+
+#: The trend test of :func:`temperature_trend`: a slope of ln T is a trend when it is this many
+#: standard errors from zero *and* moves T by more than :data:`TREND_DRIFT` (relative, in ln T)
+#: over the window; both, so that neither a long steady run (tiny errors) nor a short noisy one
+#: (large drifts) is flagged by chance. 0.2 (T × 1.22 over the second half) lies above what a
+#: slow transient leaves there (a few per cent: MD starting from the Enskog temperature) and far
+#: below what a gas heating without bound does (× 8 over 20 collisions per particle at α = 1).
+TREND_SIGNIFICANCE = 5.0
+TREND_DRIFT = 0.2
+#: ... and the slope must persist: over the last quarter of the run it is at least this fraction
+#: of the slope over the second half (same sign). A transient relaxing to a steady state slows
+#: down (its late slope is a small fraction); growth or decay without bound does not (heating:
+#: constant, Haff's law: 0.7 to 1).
+TREND_PERSISTENCE = 0.5
+
+
+@dataclass(frozen=True)
+class TemperatureTrend:
+    """The trend of the temperature over the second half of a run.
+
+    ``status``: "steady", "heating" or "cooling"; ``slope`` and ``error``: ``d ln T/dt`` fitted
+    over the window and its standard error (time correlation of the residuals included);
+    ``change``: ``T(end)/T(start)`` of the fit over the window; ``window``: its first and last
+    sample time.
+    """
+
+    status: str
+    slope: float
+    error: float
+    change: float
+    window: "tuple[float, float]"
+
+
+def _line_fit(x: np.ndarray, y: np.ndarray):
+    """Least-squares ``y = a + b x``: ``(a, b, covariance of (a, b))``, the covariance scaled by
+    the statistical inefficiency of the residuals (correlated samples)."""
+    m = x.size
+    X = np.column_stack([np.ones(m), x - x.mean()])
+    coefficients, *_ = np.linalg.lstsq(X, y, rcond=None)
+    residuals = y - X @ coefficients
+    g = statistical_inefficiency(residuals)
+    variance = float(residuals @ residuals) / max(m - 2, 1) * g
+    covariance = variance * np.linalg.inv(X.T @ X)
+    a = coefficients[0] - coefficients[1] * x.mean()  # back to the intercept at x = 0
+    transform = np.array([[1.0, -x.mean()], [0.0, 1.0]])
+    return float(a), float(coefficients[1]), transform @ covariance @ transform.T
+
+
+def temperature_trend(time: np.ndarray, temperature: np.ndarray, *, driven: bool = True) -> TemperatureTrend:
+    """Whether ``T(t)`` is steady, or grows or decays, judged from the slope of ``ln T`` over the
+    second half of the samples (the whole series below 20 samples): a trend needs
+    :data:`TREND_SIGNIFICANCE` standard errors, a change of T by more than :data:`TREND_DRIFT`
+    over the window, and a slope that persists into the last quarter (:data:`TREND_PERSISTENCE`).
+    An undriven gas (``driven=False``: every Δ_ij = 0) has no steady state to relax to, so
+    there a significant decay alone is "cooling" (the homogeneous cooling state). Fewer than 5
+    samples (or a non-positive T) tell nothing: "steady"."""
+    t = np.asarray(time, dtype=float)
+    T = np.asarray(temperature, dtype=float)
+    n = t.size
+    window = slice(n // 2, n) if n >= 20 else slice(0, n)
+    t, T = t[window], T[window]
+    if t.size < 5 or not np.all(np.isfinite(T)) or np.any(T <= 0) or t[-1] <= t[0]:
+        span = (float(t[0]), float(t[-1])) if t.size else (float("nan"), float("nan"))
+        return TemperatureTrend("steady", float("nan"), float("nan"), 1.0, span)
+    _, slope, covariance = _line_fit(t, np.log(T))
+    error = float(np.sqrt(covariance[1, 1]))
+    drift = slope * (t[-1] - t[0])
+    status = "steady"
+    if abs(slope) > TREND_SIGNIFICANCE * error and abs(drift) > TREND_DRIFT:
+        late = slice(t.size // 2, t.size)
+        _, late_slope, _ = _line_fit(t[late], np.log(T[late]))
+        if late_slope / slope >= TREND_PERSISTENCE:
+            status = "heating" if slope > 0 else "cooling"
+    if not driven and slope < -TREND_SIGNIFICANCE * error:
+        status = "cooling"
+    return TemperatureTrend(status, float(slope), error, float(np.exp(drift)), (float(t[0]), float(t[-1])))
+
+
+def haff_fit(time: np.ndarray, temperature: np.ndarray, collisions_per_particle: np.ndarray) -> dict:
+    """Haff's law ``T(t) = T0/(1 + t/t0)²`` fitted to a cooling run (the samples after the first
+    tenth, past the initial relaxation), as the straight line ``T^{-1/2} = T0^{-1/2} (1 + t/t0)``;
+    and the cooling rate per collision ``ζ* = −d ln T/dc`` (``c``: collisions per particle, so
+    ``ζ* = ζ/ν`` with ``ζ = −d ln T/dt`` and ν the measured collision frequency per particle),
+    constant in the homogeneous cooling state. Returns ``T0``, ``t0``, ``zeta_per_collision``,
+    each with ``_err`` (time correlation included), and ``samples``; NaN where too few samples."""
+    t = np.asarray(time, dtype=float)
+    T = np.asarray(temperature, dtype=float)
+    c = np.asarray(collisions_per_particle, dtype=float)
+    keep = slice(t.size // 10, t.size)
+    t, T, c = t[keep], T[keep], c[keep]
+    valid = np.isfinite(T) & (T > 0)
+    t, T, c = t[valid], T[valid], c[valid]
+    nan = float("nan")
+    out = {"T0": nan, "T0_err": nan, "t0": nan, "t0_err": nan, "zeta_per_collision": nan,
+           "zeta_per_collision_err": nan, "samples": int(t.size)}
+    if t.size < 4 or t[-1] <= t[0]:
+        return out
+    a, b, cov = _line_fit(t, T ** -0.5)
+    if a > 0 and b > 0:
+        out["T0"], out["T0_err"] = a ** -2, 2.0 * a ** -3 * float(np.sqrt(cov[0, 0]))
+        gradient = np.array([1.0 / b, -a / b**2])  # t0 = a/b
+        out["t0"], out["t0_err"] = a / b, float(np.sqrt(gradient @ cov @ gradient))
+    if c[-1] > c[0]:
+        _, slope, cov = _line_fit(c, np.log(T))
+        out["zeta_per_collision"], out["zeta_per_collision_err"] = -slope, float(np.sqrt(cov[1, 1]))
+    return out

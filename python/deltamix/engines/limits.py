@@ -1,0 +1,69 @@
+"""What a run may ask of the engines and of the machine, checked before anything is allocated:
+the planned number of collisions (counted in 64 bits by the engines) and the memory N particles
+need against the memory the machine has available. One place for both engines.
+
+The bytes per particle are measured (the growth of the peak resident memory of a run from 10⁵
+to 10⁶ particles, divided by the 9·10⁵ added, rounded up with a margin): they include the engines' work
+arrays (DSMC: velocities, species, the majorant's tail lists and candidate batches; MD: the
+128-byte particle record, the event calendar, cells and neighbour lists), not only the state.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Optional
+
+__all__ = ["MAX_COLLISIONS", "BYTES_PER_PARTICLE", "planned_collisions", "available_memory", "check_memory"]
+
+#: The most collisions one run may plan: the engines count them in 64 bits.
+MAX_COLLISIONS = 2**63 - 1
+
+#: Bytes per particle, by engine and dimension: measured peaks (10⁵ against 10⁶ particles, d = 2
+#: and 3: DSMC 20 and 28 bytes, MD 502 and 522 bytes) with a margin of about a quarter.
+BYTES_PER_PARTICLE = {("dsmc", 2): 26, ("dsmc", 3): 36, ("md", 2): 640, ("md", 3): 660}
+
+
+def planned_collisions(collisions_per_particle: float, particles: int) -> int:
+    """``round(C N/2)``, the collisions of a run of C per particle (at least 1); ValueError naming
+    ``collisions_per_particle`` when that exceeds :data:`MAX_COLLISIONS`."""
+    total = float(collisions_per_particle) * int(particles) / 2.0
+    if not total < MAX_COLLISIONS:
+        raise ValueError(f"collisions_per_particle: C·N/2 must be at most 2^63 - 1 collisions in all; "
+                         f"C = {float(collisions_per_particle):g} with N = {int(particles)} gives {total:.3g}")
+    return max(1, int(round(total)))
+
+
+def available_memory() -> Optional[int]:
+    """Bytes of memory available to a new allocation (``MemAvailable`` of /proc/meminfo, else
+    the free physical pages), or None where neither can be read."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as handle:
+            for line in handle:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - platforms without sysconf
+        return None
+
+
+def _size(count: float) -> str:
+    for unit, scale in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6)):
+        if count >= scale:
+            return f"{count / scale:.3g} {unit}"
+    return f"{count / 1e3:.3g} kB"
+
+
+def check_memory(engine: str, dim: int, particles: int) -> int:
+    """The estimated bytes of a run of ``particles`` particles; ValueError naming ``particles``,
+    with the estimate and what the machine has, when it exceeds the available memory."""
+    per_particle = BYTES_PER_PARTICLE[(engine, dim)]
+    needed = per_particle * int(particles)
+    available = available_memory()
+    if available is not None and needed > available:
+        raise ValueError(
+            f"particles: N = {int(particles)} needs about {_size(needed)} ({per_particle} bytes per particle, "
+            f"{engine.upper() if engine == 'md' else 'DSMC'}, d = {dim}), but this machine has {_size(available)} available")
+    return needed
