@@ -199,6 +199,8 @@ def test_resume_refuses_a_seed(ternary, engine, tmp_path):
     assert first.returncode == 0, first.stderr
     refused(run(engine, "--resume", checkpoint, "--collisions-per-particle", 2, "--seed", 99),
             "--seed", "checkpoint's")
+    # N comes from the checkpoint here: the run length is checked against it all the same.
+    refused(run(engine, "--resume", checkpoint, "--collisions-per-particle", "1e30"), "--collisions-per-particle", "2^63")
     assert run(engine, "--resume", checkpoint, "--collisions-per-particle", 2).returncode == 0
 
 
