@@ -155,8 +155,8 @@ def run_simulation(args, simulate: Callable[[], "SimulationResult"],
     (the run cannot give a result: the collision rate vanished, or the time per collision grew
     without bound) one line on stderr and EXIT_NO_RESULT, and so is a result whose temperature
     grows (or, driven, still falls) without a steady state (``result.no_steady_state``; with
-    ``--json`` its JSON, status and no averages, still goes to stdout). The result goes to stdout as one JSON
-    object (``--json``) or as ``table(result)``; an interrupted run adds one line on stderr,
+    ``--json`` its JSON, status and no averages, still goes to stdout). The result goes to
+    stdout as one JSON object (``--json``) or as ``table(result)``; an interrupted run adds one line on stderr,
     ``interrupted after N collisions`` followed by ``interruption(result)``, and exits with
     EXIT_INTERRUPTED."""
     try:

@@ -127,7 +127,7 @@ class SimulationResult:
 
     @property
     def status(self) -> str:
-        """"steady", "heating" or "cooling": the trend of T(t) (:attr:`trend`)."""
+        """The state of the run, "steady", "heating" or "cooling": the trend of T(t) (:attr:`trend`)."""
         return self.trend.status
 
     @property
