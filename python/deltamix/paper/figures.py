@@ -23,7 +23,8 @@ from ..system import System
 from .cases import case_one, case_three, case_two
 
 __all__ = ["FIGURES", "THEORY_FIGURES", "CSV_COLUMNS", "Figure", "Panel", "Curve", "theory_rows", "write_csv",
-           "plot_figure", "plot_figure_ten", "figure_ten_rows", "plot_distributions"]
+           "draw_figure", "plot_figure", "draw_figure_ten", "plot_figure_ten", "snapshot_geometry", "figure_ten_rows",
+           "draw_distributions", "plot_distributions", "positive_part", "APPROACHING_NOTE", "SONINE_MASK_NOTE"]
 
 
 @dataclass
@@ -51,12 +52,32 @@ class Panel:
     log_x: bool = False
 
 
+#: The paper's symbols, as its captions say: DSMC circles, dilute MD triangles, and in the three-
+#: density figures (Figs. 3 and 5) φ = 0.0016 triangles, 0.1 circles, 0.2 squares.
+DEFAULT_MARKERS: Dict[tuple, str] = {("dsmc", 0.0): "o", ("md", 0.0016): "^", ("md", 0.01): "^",
+                                     ("md", 0.1): "o", ("md", 0.2): "s"}
+#: Figs. 8 and 9 (Case III, λ = 5): "φ = 0.01 (solid line and circles), φ = 0.1 (triangles), and
+#: φ = 0.2 (squares)".
+CASE_THREE_DENSITY_MARKERS: Dict[tuple, str] = {("md", 0.01): "o", ("md", 0.1): "^", ("md", 0.2): "s"}
+
+
 @dataclass
 class Figure:
     number: int
     caption: str
     panels: List[Panel]
     theory_phi: float = 0.0
+    #: (method, φ) → matplotlib marker of the simulation symbols, where it differs from
+    #: :data:`DEFAULT_MARKERS` (the paper's captions do not use one map for every figure).
+    markers: Dict[tuple, str] = field(default_factory=dict)
+
+    def marker(self, method: str, phi: float) -> str:
+        """The marker of the ``(method, φ)`` symbols, as the paper's caption of this figure says."""
+        for table in (self.markers, DEFAULT_MARKERS):
+            for (m, p), marker in table.items():
+                if m == method and abs(float(p) - float(phi)) < 1e-12:
+                    return marker
+        return "o" if method == "dsmc" else "^"
 
 
 ALPHA_LINE = np.linspace(0.3, 0.99, 70)
@@ -123,7 +144,7 @@ def _figures() -> Dict[int, Figure]:
             Panel("", "alpha", y_name,
                   [Curve(r"$\lambda=5$", lambda a, phi: case_three(5.0, a, phi), {"lambda": 5.0}, dense_iii)],
                   ALPHA_LINE, ALPHA_POINTS)
-        ])
+        ], markers=dict(CASE_THREE_DENSITY_MARKERS))
     return figures
 
 
@@ -184,14 +205,21 @@ def _save(fig, directory: Path, stem: str) -> List[Path]:
     return outputs
 
 
-_SIMULATION_STYLE = {"dsmc": ("o", "none"), "md": ("^", "none")}
-_DENSE_MARKERS = {0.1: "o", 0.2: "s"}
+#: The denser MD series, drawn filled (the dilute ones and DSMC open).
+_DENSE_PHIS = (0.1, 0.2)
 
 
 def plot_figure(figure: Figure, rows: Sequence[dict], directory: Path) -> List[Path]:
-    """Draws a figure as the paper does: theory as lines, DSMC as circles, dilute MD as
-    triangles, denser MD as circles (φ = 0.1) and squares (φ = 0.2); error bars drawn where
-    given. Writes figureK.png and figureK.pdf."""
+    """Draws a figure (:func:`draw_figure`) and writes figureK.png and figureK.pdf."""
+    return _save(draw_figure(figure, rows), directory, f"figure{figure.number}")
+
+
+def draw_figure(figure: Figure, rows: Sequence[dict]):
+    """Draws a figure as the paper does: theory as lines, the simulation symbols with the marker
+    the figure's caption gives each (method, φ) (:meth:`Figure.marker`: DSMC circles, dilute MD
+    triangles; Figs. 3, 5: φ = 0.1 circles, 0.2 squares; Figs. 8, 9: φ = 0.01 circles, 0.1
+    triangles, 0.2 squares), the denser series filled; error bars drawn where given. Returns the
+    matplotlib figure (not saved)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -215,12 +243,11 @@ def plot_figure(figure: Figure, rows: Sequence[dict], directory: Path) -> List[P
                     points = [r for r in mine if r["method"] == method and r["phi"] == phi and r[panel.y_name] != ""]
                     if not points:
                         continue
-                    marker, face = _SIMULATION_STYLE[method]
-                    if method == "md" and phi in _DENSE_MARKERS:
-                        marker = _DENSE_MARKERS[phi]
+                    marker = figure.marker(method, phi)
+                    dense = method == "md" and any(abs(float(phi) - p) < 1e-12 for p in _DENSE_PHIS)
                     errors = [r.get(f"{panel.y_name}_err") or 0.0 for r in points]
                     axis.errorbar([r[panel.x_name] for r in points], [r[panel.y_name] for r in points], yerr=errors,
-                                  fmt=marker, mfc=face if phi not in _DENSE_MARKERS else color, color=color, ms=6,
+                                  fmt=marker, mfc=color if dense else "none", color=color, ms=6,
                                   capsize=2, label=f"{method.upper()} φ={phi:g}" if curve_index == 0 else None)
         axis.set_xlabel(_x_label(panel.x_name))
         axis.set_ylabel(_y_label(panel.y_name))
@@ -230,54 +257,88 @@ def plot_figure(figure: Figure, rows: Sequence[dict], directory: Path) -> List[P
             axis.legend(fontsize=8, frameon=False)
     fig.suptitle(f"Fig. {figure.number}. {figure.caption}", fontsize=9)
     fig.tight_layout()
-    return _save(fig, directory, f"figure{figure.number}")
+    return fig
 
 
 # -- Fig. 10 -----------------------------------------------------------------------------------
 
 
-def plot_figure_ten(run, directory: Path) -> List[Path]:
-    """Top: the last snapshot (species 1 black, species 2 blue). Bottom: g_ij(r) of approaching
-    pairs against r/σ, with the Enskog χ of eq. 3.6 as an asterisk at contact."""
+#: What "(approaching)" means in Fig. 10, for its legend and the report.
+APPROACHING_NOTE = ("approaching: pairs with r·g < 0 only (about to collide), normalised to 1 at large r; "
+                    "their contact value is the χ_ij that enters the Enskog collision frequency")
+
+
+def snapshot_geometry(run) -> dict:
+    """The last snapshot of a Fig. 10 run: positions (centred box), species, the diameters
+    (float64, from the system) and the box side. The box side is the one of the system's φ,
+    ``L^d = Σ_particles v(σ_i)/φ``, which the GSD file holds in float32 (checked against it)."""
     import gsd.hoomd
+
+    with gsd.hoomd.open(str(run.output("snapshot.gsd")), "r") as trajectory:
+        frame = trajectory[len(trajectory) - 1]
+    system = run.spec.to_system()
+    types = np.asarray(frame.particles.typeid, dtype=int)
+    diameters = np.asarray(system.diameters, dtype=float)[types]
+    if system.dim != 2:
+        raise ValueError("Fig. 10 draws a two-dimensional snapshot")
+    box = math.sqrt(float(np.sum(math.pi * diameters**2 / 4.0)) / system.phi)
+    stored = float(frame.configuration.box[0])
+    if abs(stored - box) > 1e-5 * box:
+        raise ValueError(f"snapshot box {stored} is not the box {box} of φ = {system.phi:g}")
+    return {"positions": np.asarray(frame.particles.position[:, :2], dtype=float), "types": types,
+            "diameters": diameters, "box": box, "phi": float(system.phi), "system": system}
+
+
+def draw_figure_ten(run):
+    """Fig. 10 as a matplotlib figure (not saved). Top: the last snapshot, every particle a disk
+    of its diameter in data units (species 1 black, species 2 blue), so the covered area is the
+    run's φ. Bottom: g_ij(r) of approaching pairs against r/σ, with the Enskog χ of eq. 3.6 as an
+    asterisk at contact."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.collections import EllipseCollection
 
-    with gsd.hoomd.open(str(run.output("snapshot.gsd")), "r") as trajectory:
-        frame = trajectory[len(trajectory) - 1]
-    positions = frame.particles.position[:, :2]
-    types = frame.particles.typeid
-    diameters = frame.particles.diameter
-    box = float(frame.configuration.box[0])
+    snapshot = snapshot_geometry(run)
+    positions, types, diameters, box = (snapshot[k] for k in ("positions", "types", "diameters", "box"))
+    system = snapshot["system"]
     table = _read_gij(run.output("gij.csv"))
-    system = run.spec.to_system()
 
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(5.2, 9.0), gridspec_kw={"height_ratios": [1.1, 1.0]})
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(5.2, 9.4), gridspec_kw={"height_ratios": [1.1, 1.0]})
     colors = np.where(types == 0, "black", "tab:blue")
-    top.add_collection(EllipseCollection(diameters, diameters, 0.0, units="xy", offsets=positions,
-                                         offset_transform=top.transData, facecolors=colors, edgecolors="none"))
+    disks = EllipseCollection(diameters, diameters, np.zeros(len(types)), units="xy", offsets=positions,
+                              offset_transform=top.transData, facecolors=colors, edgecolors="none")
+    disks.set_gid("particles")
+    top.add_collection(disks)
     top.set_xlim(-box / 2, box / 2)
     top.set_ylim(-box / 2, box / 2)
     top.set_aspect("equal")
     top.set_xticks([])
     top.set_yticks([])
-    top.set_title(f"Case III, λ=5, α=0.7, φ=0.2: N={len(types)} (type 1 black, type 2 blue)", fontsize=9)
+    top.set_title(f"Case III, λ=5, α=0.7, φ={snapshot['phi']:g}: N={len(types)} disks of their diameter\n"
+                  "(type 1 black, type 2 blue)", fontsize=9)
     styles = {"11": ("black", "-"), "12": ("tab:purple", "--"), "22": ("tab:blue", "-.")}
     r_over_sigma = table["r"] / system.mean_diameter
     for pair, (color, style) in styles.items():
-        bottom.plot(r_over_sigma, table[f"g_approaching_{pair}"], style, color=color, label=f"$g_{{{pair}}}$ (approaching)")
-    bottom.plot([1.0], [system.chi[0, 0]], "*", color="red", ms=12, label=f"Enskog χ = {system.chi[0, 0]:.3f}")
+        bottom.plot(r_over_sigma, table[f"g_approaching_{pair}"], style, color=color,
+                    label=f"$g_{{{pair}}}$, approaching pairs")
+    bottom.plot([1.0], [system.chi[0, 0]], "*", color="red", ms=12, label=f"Enskog χ (eq. 3.6) = {system.chi[0, 0]:.3f}")
     bottom.axhline(1.0, color="grey", lw=0.5)
     bottom.set_xlim(0.9, 3.0)
     bottom.set_xlabel(r"$r/\sigma$")
     bottom.set_ylabel(r"$g_{ij}(r)$")
-    bottom.legend(fontsize=8, frameon=False)
+    bottom.legend(fontsize=8, frameon=False, title="approaching: r·g < 0 (about to collide)", title_fontsize=8)
     fig.suptitle("Fig. 10. Dense Case III: snapshot and pair correlations", fontsize=9)
-    fig.tight_layout()
-    return _save(fig, directory, "figure10")
+    fig.text(0.5, 0.005, "g_ij of approaching pairs (r·g < 0): its contact value is the χ_ij that\n"
+                         "enters the Enskog collision frequency", ha="center", va="bottom", fontsize=7)
+    fig.tight_layout(rect=(0, 0.03, 1, 1))
+    return fig
+
+
+def plot_figure_ten(run, directory: Path) -> List[Path]:
+    """Draws Fig. 10 (:func:`draw_figure_ten`) and writes figure10.png and figure10.pdf."""
+    return _save(draw_figure_ten(run), directory, "figure10")
 
 
 def _read_gij(path: Path) -> Dict[str, np.ndarray]:
@@ -302,12 +363,31 @@ def figure_ten_rows(run) -> List[dict]:
 # -- velocity distributions -------------------------------------------------------------------
 
 
+#: Said in the distributions' caption and the report: where the Sonine curves are not drawn.
+SONINE_MASK_NOTE = ("the Sonine curves are drawn only where 1 + a2 S2 (+ a3 S3) > 0: where it is negative the "
+                    "truncated expansion is not a distribution, and the log axis cannot show it")
+
+
+def positive_part(values) -> np.ndarray:
+    """``values`` with every entry ≤ 0 (or not finite) replaced by NaN: matplotlib leaves a gap
+    there instead of a line that vanishes from a log axis and comes back."""
+    values = np.array(values, dtype=float)
+    values[~(np.isfinite(values) & (values > 0.0))] = np.nan
+    return values
+
+
 def plot_distributions(runs: Sequence[tuple], directory: Path) -> List[Path]:
+    """Draws :func:`draw_distributions` and writes distributions.png/.pdf."""
+    return _save(draw_distributions(runs), directory, "distributions")
+
+
+def draw_distributions(runs: Sequence[tuple]):
     """DSMC speed distributions φ_i(c), c = v/v_th,i, against the Maxwellian, the first-Sonine
     distribution ``π^{−d/2} e^{−c²} [1 + a2_i S2(c²)]`` (dashed) and the second-Sonine one
     ``π^{−d/2} e^{−c²} [1 + a2_i S2(c²) + a3_i S3(c²)]`` (dotted), with the coefficients each theory
-    predicts (top: log scale, for the tails; bottom: the ratio to the Maxwellian). Writes
-    distributions.png/.pdf."""
+    predicts (top: log scale, for the tails; bottom: the ratio to the Maxwellian). The Sonine
+    curves are drawn only where they are positive (:func:`positive_part`; :data:`SONINE_MASK_NOTE`).
+    Returns the matplotlib figure (not saved)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -330,15 +410,15 @@ def plot_distributions(runs: Sequence[tuple], directory: Path) -> List[Path]:
             keep = histogram.counts > 0
             x = histogram.centers[keep]
             density, reference = histogram.density[keep], histogram.maxwellian[keep]
-            corrected = sonine.sonine_distribution_factor(system.dim, c * c, predicted[species])
+            corrected = positive_part(sonine.sonine_distribution_factor(system.dim, c * c, predicted[species]))
             label = f"species {species + 1}: DSMC κ={measured[species]:.3f}"
             axes[0, column].semilogy(x, density, ".", color=color, ms=3, label=label)
             axes[0, column].semilogy(c, maxwellian * corrected, "--", color=color, lw=1,
                                      label=f"Sonine a2={predicted[species]:.3f}")
             axes[1, column].plot(x, density / reference, ".", color=color, ms=3)
             axes[1, column].plot(c, corrected, "--", color=color, lw=1)
-            corrected2 = sonine.sonine_distribution_factor(system.dim, c * c, second.kurtosis[species],
-                                                           second.a3[species])
+            corrected2 = positive_part(sonine.sonine_distribution_factor(system.dim, c * c, second.kurtosis[species],
+                                                                         second.a3[species]))
             axes[0, column].semilogy(c, maxwellian * corrected2, ":", color=color, lw=1.2,
                                      label=f"2nd Sonine a2={second.kurtosis[species]:.3f}, "
                                            f"a3={second.a3[species]:.3f}")
@@ -352,6 +432,7 @@ def plot_distributions(runs: Sequence[tuple], directory: Path) -> List[Path]:
         axes[1, column].set_ylim(0.6, 1.6)
         axes[1, column].set_xlabel(r"$c = v/v_{\mathrm{th},i}$")
         axes[1, column].set_ylabel(r"$\varphi_i/\varphi_{M}$")
-    fig.suptitle("DSMC velocity distributions against the Maxwellian, first- and second-Sonine forms", fontsize=9)
+    fig.suptitle("DSMC velocity distributions against the Maxwellian, first- and second-Sonine forms\n"
+                 f"({SONINE_MASK_NOTE})", fontsize=8)
     fig.tight_layout()
-    return _save(fig, directory, "distributions")
+    return fig

@@ -29,7 +29,7 @@ KURTOSIS_DSMC: Dict[str, Quoted] = {
 KURTOSIS_MD = Quoted("MD κ1, κ2 at m1/m2 = 10, σ1 = σ2, α = 0.7, φ = 0.0016", (-0.034, -0.12), "Sec. IV A, Fig. 2 text")
 
 #: Theory against DSMC for (1−α)² T* in Fig. 1: deviations below 4–5 % at α = 0.4.
-FIG1_DEVIATION = Quoted("max |theory − DSMC| / DSMC of (1−α)²T*, Fig. 1, at α = 0.4", (0.04, 0.05), "Sec. IV A")
+FIG1_DEVIATION = Quoted("largest |DSMC − theory|/theory of (1−α)²T*, Fig. 1, at α = 0.4", (0.04, 0.05), "Sec. IV A")
 
 #: Eq. 3.6 at φ = 0.2, x_1 = ½, σ_1 = σ_2.
 CHI_ENSKOG_PHI_0_2 = Quoted("χ_ij of eq. 3.6 at φ = 0.2", (1.43,), "Sec. IV B")
@@ -38,10 +38,10 @@ CHI_ENSKOG_PHI_0_2 = Quoted("χ_ij of eq. 3.6 at φ = 0.2", (1.43,), "Sec. IV B"
 CHI_SHIFTS = Quoted("χ11/χ_Enskog − 1 and χ22/χ_Enskog − 1 (MD, approaching pairs)", (0.20, -0.15), "Sec. IV B, Fig. 10")
 
 #: Fig. 5 (Case II, λ = 0): density effect up to 20 % at the most inelastic α.
-CASE_TWO_DENSITY = Quoted("max |MD(φ) − theory| / theory of (1−α)²T*, Fig. 5", (0.20,), "Sec. IV A, Case II")
+CASE_TWO_DENSITY = Quoted("largest |MD(φ) − theory|/theory of (1−α)²T*, Fig. 5", (0.20,), "Sec. IV A, Case II")
 
 #: Case III: theory against MD, discrepancy not larger than 7 %.
-CASE_THREE_DISCREPANCY = Quoted("max |MD − theory| / theory, Figs. 8–9", (0.07,), "Sec. IV B")
+CASE_THREE_DISCREPANCY = Quoted("largest |MD − theory|/theory, Figs. 8–9", (0.07,), "Sec. IV B")
 
 
 def kurtosis_key(mass_ratio: float, diameter_ratio: float, alpha: float) -> Optional[str]:

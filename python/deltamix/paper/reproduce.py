@@ -40,7 +40,7 @@ from .figures import (
 from .report import write_report
 
 __all__ = ["Preset", "QUICK", "FULL", "PRESETS", "SimulationPoint", "run_spec", "simulation_points", "figure_ten_spec",
-           "simulation_rows", "distribution_specs", "reproduce"]
+           "simulation_rows", "distribution_specs", "reproduce", "written_summary"]
 
 
 # -- simulations ------------------------------------------------------------------------------
@@ -204,13 +204,15 @@ def reproduce(out: Path, figures: Sequence[int] = tuple(FIGURES), *, preset: Opt
         for failure in report.failed:
             print(f"failed: {failure}", file=log)
     all_rows: Dict[int, List[dict]] = {}
+    written: List[Path] = []
     for number in figures:
         if number == 10:
             if store is not None and store.has(figure_ten_spec(preset)):
                 run = store.load_run(figure_ten_spec(preset))
-                plot_figure_ten(run, out)
+                written += plot_figure_ten(run, out)
                 all_rows[10] = figure_ten_rows(run)
                 _write_figure_ten_csv(out / "figure10.csv", run)
+                written.append(out / "figure10.csv")
                 print(f"figure 10 -> {out / 'figure10.png'}", file=log)
             continue
         figure = FIGURES[number]
@@ -220,17 +222,34 @@ def reproduce(out: Path, figures: Sequence[int] = tuple(FIGURES), *, preset: Opt
         if store is not None:
             rows += simulation_rows(figure, preset, store)
         write_csv(out / f"figure{number}.csv", rows)
-        plot_figure(figure, rows, out)
+        written += plot_figure(figure, rows, out)
+        written.append(out / f"figure{number}.csv")
         all_rows[number] = rows
         print(f"figure {number}: {len(rows)} rows -> {out / f'figure{number}.png'}", file=log)
     if store is not None and "sonine" in theory.APPROXIMATIONS:
         runs = [(store.load_run(spec), title) for spec, title in distribution_specs(preset)
                 if any(n in figures for n in (1, 2)) and store.has(spec)]
         if runs:
-            plot_distributions(runs, out)
+            written += plot_distributions(runs, out)
             print(f"distributions -> {out / 'distributions.png'}", file=log)
-    write_report(out, all_rows, preset=preset, store=store, sweep=report)
+    written.append(write_report(out, all_rows, preset=preset, store=store, sweep=report))
+    for line in written_summary(out, written):
+        print(line, file=log)
     return all_rows
+
+
+def written_summary(out: Path, written: Sequence[Path]) -> List[str]:
+    """The reproduction's closing lines: every file it wrote into ``out``, grouped by stem
+    (``figure1.png/.pdf/.csv``), the report and the distributions named."""
+    stems: Dict[str, List[str]] = {}
+    for path in written:
+        path = Path(path)
+        stems.setdefault(path.stem, []).append(path.suffix)
+    names = [stem + "/".join(sorted(set(suffixes), key=lambda x: (".png", ".pdf", ".csv", ".md").index(x)
+                                      if x in (".png", ".pdf", ".csv", ".md") else 9))
+             for stem, suffixes in stems.items()]
+    count = len({Path(p) for p in written})
+    return [f"wrote {count} files to {out}: " + ", ".join(names)]
 
 
 def _write_figure_ten_csv(path: Path, run) -> None:

@@ -212,6 +212,12 @@ class SweepInterrupted(KeyboardInterrupt):
 
 #: ``sweep [####....] 3/40 runs (3 stored, 1 failed)  elapsed 00:12  ETA 02:28``
 _BAR_FORMAT = "sweep [{bar:24}] {n_fmt}/{total_fmt} runs ({desc})  elapsed {elapsed}  ETA {remaining}"
+#: The same until :data:`ETA_AFTER` runs have finished: no ETA yet. The first runs' rate is no
+#: estimate of the sweep's (the first one pays the workers' start-up: after it, the rate-based ETA
+#: of the quick reproduction said 7–9 min for a 2.5–4 min sweep).
+_BAR_FORMAT_NO_ETA = "sweep [{bar:24}] {n_fmt}/{total_fmt} runs ({desc})  elapsed {elapsed}  ETA --:--"
+#: How many runs must have finished before the bar shows an ETA (fewer in a shorter sweep).
+ETA_AFTER = 5
 
 
 class _Progress:
@@ -224,15 +230,20 @@ class _Progress:
         self.terminal = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
         self.start = time.monotonic()
         self.stored = self.failed = 0
-        self._bar = (Bar(total=total, desc=self._counts(), file=stream, bar_format=_BAR_FORMAT, ascii=".#",
-                         mininterval=1.0, dynamic_ncols=False, leave=True) if self.terminal else None)
+        # smoothing=0: the ETA from the average rate since the start, not from the last few runs
+        self._bar = (Bar(total=total, desc=self._counts(), file=stream, bar_format=self._format(), ascii=".#",
+                         mininterval=1.0, dynamic_ncols=False, leave=True, smoothing=0) if self.terminal else None)
 
     def _counts(self) -> str:
         return f"{self.stored} stored" + (f", {self.failed} failed" if self.failed else "")
 
+    def _format(self) -> str:
+        done = self.stored + self.failed
+        return _BAR_FORMAT if done >= min(ETA_AFTER, self.total) else _BAR_FORMAT_NO_ETA
+
     def line(self) -> str:
         return Bar.format_meter(self.stored + self.failed, self.total, time.monotonic() - self.start,
-                                bar_format=_BAR_FORMAT, ascii=".#", prefix=self._counts())
+                                bar_format=self._format(), ascii=".#", prefix=self._counts())
 
     def advance(self, *, stored: int = 0, failed: int = 0) -> None:
         self.stored += stored
@@ -241,6 +252,7 @@ class _Progress:
             return
         if self._bar is not None:
             self._bar.set_description_str(self._counts(), refresh=False)
+            self._bar.bar_format = self._format()
             self._bar.n = self.stored + self.failed
             self._bar.refresh()
         else:
