@@ -97,8 +97,13 @@ def test_figure_ten_draws_disks_of_their_diameter_covering_phi(figure_ten_run):
         assert abs(covered - 0.2) < 1e-9
         # species coloured: type 1 black, type 2 blue
         assert len({tuple(c) for c in disks.get_facecolors()}) == 2
-        legend = " ".join(t.get_text() for t in fig.axes[1].get_legend().get_texts())
-        legend += fig.axes[1].get_legend().get_title().get_text()
+        # the enlarged square draws the same disks, also in data units
+        zoom = [c for axis in fig.axes for c in axis.collections if c.get_gid() == "particles_zoom"]
+        assert len(zoom) == 1 and zoom[0]._units == "xy"
+        np.testing.assert_array_equal(zoom[0].get_widths(), widths)
+        bottom = fig.axes[2]
+        legend = " ".join(t.get_text() for t in bottom.get_legend().get_texts())
+        legend += bottom.get_legend().get_title().get_text()
         assert "approaching" in legend and "r·g < 0" in legend
     finally:
         plt.close(fig)
@@ -117,8 +122,9 @@ def test_figure_ten_report_section_is_a_table(figure_ten_run):
 
 
 def test_positive_part_masks_what_a_log_axis_cannot_show():
-    masked = paper_figures.positive_part([1.0, 0.0, -0.5, 2.0, np.inf])
-    assert masked[0] == 1.0 and masked[3] == 2.0 and np.isnan(masked[[1, 2, 4]]).all()
+    masked = paper_figures.positive_part([1.0, 0.5, 0.0, -0.5, 2.0, np.inf])
+    assert list(masked[:2]) == [1.0, 0.5] and np.isnan(masked[2:]).all()  # ends at the first zero
+    assert list(paper_figures.positive_part([1.0, 2.0])) == [1.0, 2.0]
 
 
 def test_distribution_sonine_lines_are_positive_or_masked(tmp_path):
@@ -134,7 +140,9 @@ def test_distribution_sonine_lines_are_positive_or_masked(tmp_path):
         for line in sonine_lines:
             y = np.asarray(line.get_ydata(), dtype=float)
             assert np.all((y > 0) | np.isnan(y)), line.get_label()
-        assert "drawn only where" in fig.texts[0].get_text() or "drawn only where" in fig._suptitle.get_text()
+        assert "first reaches 0" in fig._suptitle.get_text()
+        report = paper_report.write_report(tmp_path, {}, distributions=True).read_text()
+        assert "## Velocity distributions" in report and paper_figures.SONINE_MASK_NOTE in report
     finally:
         plt.close(fig)
 

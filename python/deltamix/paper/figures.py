@@ -192,14 +192,14 @@ def write_csv(path: Path, rows: Sequence[dict]) -> None:
             writer.writerow({k: ("" if row.get(k) is None else row.get(k, "")) for k in CSV_COLUMNS})
 
 
-def _save(fig, directory: Path, stem: str) -> List[Path]:
-    """Writes ``stem.png`` and ``stem.pdf`` and closes the figure."""
+def _save(fig, directory: Path, stem: str, dpi: int = 150) -> List[Path]:
+    """Writes ``stem.png`` (at ``dpi``) and ``stem.pdf`` and closes the figure."""
     import matplotlib.pyplot as plt
 
     outputs = []
     for suffix in ("png", "pdf"):
         path = directory / f"{stem}.{suffix}"
-        fig.savefig(path, dpi=150)
+        fig.savefig(path, dpi=dpi)
         outputs.append(path)
     plt.close(fig)
     return outputs
@@ -305,19 +305,25 @@ def draw_figure_ten(run):
     system = snapshot["system"]
     table = _read_gij(run.output("gij.csv"))
 
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(5.2, 9.4), gridspec_kw={"height_ratios": [1.1, 1.0]})
+    fig = plt.figure(figsize=(9.0, 9.0))
+    grid = fig.add_gridspec(2, 2, height_ratios=[1.0, 0.95])
+    top, zoom, bottom = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, :])
     colors = np.where(types == 0, "black", "tab:blue")
-    disks = EllipseCollection(diameters, diameters, np.zeros(len(types)), units="xy", offsets=positions,
-                              offset_transform=top.transData, facecolors=colors, edgecolors="none")
-    disks.set_gid("particles")
-    top.add_collection(disks)
-    top.set_xlim(-box / 2, box / 2)
-    top.set_ylim(-box / 2, box / 2)
-    top.set_aspect("equal")
-    top.set_xticks([])
-    top.set_yticks([])
-    top.set_title(f"Case III, λ=5, α=0.7, φ={snapshot['phi']:g}: N={len(types)} disks of their diameter\n"
-                  "(type 1 black, type 2 blue)", fontsize=9)
+    side = min(box, 30.0 * float(np.max(diameters)))  # the zoom: a square of 30 σ in the middle
+    for axis, half, gid in ((top, box / 2, "particles"), (zoom, side / 2, "particles_zoom")):
+        disks = EllipseCollection(diameters, diameters, np.zeros(len(types)), units="xy", offsets=positions,
+                                  offset_transform=axis.transData, facecolors=colors, edgecolors="none")
+        disks.set_gid(gid)
+        axis.add_collection(disks)
+        axis.set_xlim(-half, half)
+        axis.set_ylim(-half, half)
+        axis.set_aspect("equal")
+        axis.set_xticks([])
+        axis.set_yticks([])
+    top.add_patch(plt.Rectangle((-side / 2, -side / 2), side, side, fill=False, edgecolor="red", lw=0.8))
+    top.set_title(f"Case III, λ=5, α=0.7, φ={snapshot['phi']:g}: N={len(types)}, box {box:.4g}σ\n"
+                  "every particle a disk of its diameter (type 1 black, type 2 blue)", fontsize=8)
+    zoom.set_title(f"the red square enlarged ({side:.3g}σ × {side:.3g}σ)", fontsize=8)
     styles = {"11": ("black", "-"), "12": ("tab:purple", "--"), "22": ("tab:blue", "-.")}
     r_over_sigma = table["r"] / system.mean_diameter
     for pair, (color, style) in styles.items():
@@ -338,7 +344,7 @@ def draw_figure_ten(run):
 
 def plot_figure_ten(run, directory: Path) -> List[Path]:
     """Draws Fig. 10 (:func:`draw_figure_ten`) and writes figure10.png and figure10.pdf."""
-    return _save(draw_figure_ten(run), directory, "figure10")
+    return _save(draw_figure_ten(run), directory, "figure10", dpi=200)
 
 
 def _read_gij(path: Path) -> Dict[str, np.ndarray]:
@@ -364,15 +370,19 @@ def figure_ten_rows(run) -> List[dict]:
 
 
 #: Said in the distributions' caption and the report: where the Sonine curves are not drawn.
-SONINE_MASK_NOTE = ("the Sonine curves are drawn only where 1 + a2 S2 (+ a3 S3) > 0: where it is negative the "
-                    "truncated expansion is not a distribution, and the log axis cannot show it")
+SONINE_MASK_NOTE = ("the Sonine curves end where 1 + a2 S2 (+ a3 S3) first reaches 0: beyond, the truncated "
+                    "expansion is negative (not a distribution, and the log axis cannot show it) or, past a "
+                    "second zero, positive again only through its cubic term")
 
 
 def positive_part(values) -> np.ndarray:
-    """``values`` with every entry ≤ 0 (or not finite) replaced by NaN: matplotlib leaves a gap
-    there instead of a line that vanishes from a log axis and comes back."""
+    """``values`` (along increasing c) up to their first entry ≤ 0 (or not finite), NaN from
+    there on: the line ends where the truncated Sonine expansion stops being a distribution,
+    instead of vanishing from a log axis and coming back."""
     values = np.array(values, dtype=float)
-    values[~(np.isfinite(values) & (values > 0.0))] = np.nan
+    bad = ~(np.isfinite(values) & (values > 0.0))
+    if bad.any():
+        values[int(np.argmax(bad)):] = np.nan
     return values
 
 
@@ -386,7 +396,8 @@ def draw_distributions(runs: Sequence[tuple]):
     distribution ``π^{−d/2} e^{−c²} [1 + a2_i S2(c²)]`` (dashed) and the second-Sonine one
     ``π^{−d/2} e^{−c²} [1 + a2_i S2(c²) + a3_i S3(c²)]`` (dotted), with the coefficients each theory
     predicts (top: log scale, for the tails; bottom: the ratio to the Maxwellian). The Sonine
-    curves are drawn only where they are positive (:func:`positive_part`; :data:`SONINE_MASK_NOTE`).
+    curves are drawn only where they are positive, up to their first zero (:func:`positive_part`;
+    :data:`SONINE_MASK_NOTE`).
     Returns the matplotlib figure (not saved)."""
     import matplotlib
 
@@ -433,6 +444,6 @@ def draw_distributions(runs: Sequence[tuple]):
         axes[1, column].set_xlabel(r"$c = v/v_{\mathrm{th},i}$")
         axes[1, column].set_ylabel(r"$\varphi_i/\varphi_{M}$")
     fig.suptitle("DSMC velocity distributions against the Maxwellian, first- and second-Sonine forms\n"
-                 f"({SONINE_MASK_NOTE})", fontsize=8)
+                 "(the Sonine curves end where 1 + a2 S2 (+ a3 S3) first reaches 0: negative beyond)", fontsize=9)
     fig.tight_layout()
     return fig

@@ -45,7 +45,8 @@ def chi_note(measured: Optional[dict] = None, enskog: Optional[float] = None) ->
             f"χ11/χ_Enskog − 1 = {_percent(INDEPENDENT_MD_CHI11_SHIFT)}, so our χ11 stands. Ours is a straight line "
             "fitted to g_ij of approaching pairs (r·g < 0, normalised to 1 at large r) over the bins within 0.05σ "
             "above contact, evaluated at σ. The paper may have measured it differently: extrapolated to contact "
-            "from the full g(r) (all pairs) rather than from approaching pairs; a wider bin or fitting window, or "
+            "from the full g(r) (all pairs) rather than from approaching pairs (ours from all pairs is in the table "
+            "above: not by itself +20 %); a wider bin or fitting window, or "
             "the first bin read off, where g_ij falls steeply from contact; a slightly different φ; or a smaller "
             "system.")
 
@@ -90,7 +91,7 @@ def _percent(value: Optional[float]) -> str:
 def _figure_section(number: int, rows: Sequence[dict], quantity_of_panel: Sequence[str]) -> List[str]:
     lines = [f"## Figure {number}", "", f"![Figure {number}](figure{number}.png)", ""]
     quantities = sorted(set(quantity_of_panel))
-    table = ["| comparison | quantity | points | largest \\|deviation\\| (signed) | its standard error | at |",
+    table = ["| comparison | quantity | points | largest \\|deviation\\| (signed) | its standard error (relative) | at |",
              "|---|---|---|---|---|---|"]
     any_row = False
     for quantity in quantities:
@@ -183,7 +184,7 @@ def _paper_section(all_rows: Dict[int, List[dict]], store) -> List[str]:
 
 def _significant(value) -> str:
     number = _number(value)
-    return "—" if number is None else f"{number:.4g}"
+    return "—" if number is None else f"{number:#.4g}"
 
 
 def _figure_ten_section(entries: Sequence[dict]) -> List[str]:
@@ -196,7 +197,8 @@ def _figure_ten_section(entries: Sequence[dict]) -> List[str]:
     names = {"approaching": "g_ij(σ⁺), approaching pairs (the Enskog χ_ij)", "all": "g_ij(σ⁺), all pairs",
              "frequency": "collision frequency / Boltzmann (χ = 1) count", "chi_enskog": "Enskog, eq. 3.6"}
     lines = ["## Figure 10", "", "![Figure 10](figure10.png)", "",
-             f"Contact values χ_ij ({APPROACHING_NOTE}). Shifts signed as everywhere here: "
+             f"Contact values χ_ij = g_ij(σ⁺), 4 significant digits (± one standard error, Poisson counts). "
+             f"{APPROACHING_NOTE[0].upper()}{APPROACHING_NOTE[1:]}. Shifts signed as everywhere here: "
              "(measured − eq. 3.6)/eq. 3.6.", "",
              "| estimator | χ11 | χ12 | χ22 | χ11 shift | χ12 shift | χ22 shift |", "|---|---|---|---|---|---|---|"]
     pairs = ((0, 0), (0, 1), (1, 1))
@@ -212,7 +214,7 @@ def _figure_ten_section(entries: Sequence[dict]) -> List[str]:
         for i, j in pairs:
             text = _significant(matrix[i][j])
             if errors is not None and _number(errors[i][j]) is not None:
-                text += f" ± {_significant(errors[i][j])}"
+                text += f" ± {_number(errors[i][j]):.2g}"
             cells.append(text)
             measured = _number(matrix[i][j])
             reference = _number(enskog[i][j]) if enskog is not None else None
@@ -223,8 +225,10 @@ def _figure_ten_section(entries: Sequence[dict]) -> List[str]:
     return lines + [""] + other + ([""] if other else []) + [note, ""]
 
 
-def write_report(out: Path, all_rows: Dict[int, List[dict]], *, preset=None, store=None, sweep=None) -> Path:
-    """Writes ``out/report.md`` (atomically) and returns its path."""
+def write_report(out: Path, all_rows: Dict[int, List[dict]], *, preset=None, store=None, sweep=None,
+                 distributions: bool = False) -> Path:
+    """Writes ``out/report.md`` (atomically) and returns its path; ``distributions``: whether
+    distributions.png was drawn (then the report shows it, with what its Sonine curves omit)."""
     lines = ["# deltamix: reproduction of Brito, Soto & Garzó", "",
              f"deltamix {__version__} on {platform.node()}; preset: {preset.name if preset else 'theory only'}.",
              ""]
@@ -242,4 +246,10 @@ def write_report(out: Path, all_rows: Dict[int, List[dict]], *, preset=None, sto
             lines += _figure_ten_section(all_rows[10])
             continue
         lines += _figure_section(number, all_rows[number], [p.y_name for p in FIGURES[number].panels])
+    if distributions:
+        from .figures import SONINE_MASK_NOTE
+
+        lines += ["## Velocity distributions", "", "![Velocity distributions](distributions.png)", "",
+                  f"DSMC speed distributions against the Maxwellian and the first- and second-Sonine forms; "
+                  f"{SONINE_MASK_NOTE}.", ""]
     return write_atomically(Path(out) / "report.md", "\n".join(lines) + "\n")

@@ -226,13 +226,15 @@ def reproduce(out: Path, figures: Sequence[int] = tuple(FIGURES), *, preset: Opt
         written.append(out / f"figure{number}.csv")
         all_rows[number] = rows
         print(f"figure {number}: {len(rows)} rows -> {out / f'figure{number}.png'}", file=log)
+    distributions = False
     if store is not None and "sonine" in theory.APPROXIMATIONS:
         runs = [(store.load_run(spec), title) for spec, title in distribution_specs(preset)
                 if any(n in figures for n in (1, 2)) and store.has(spec)]
         if runs:
             written += plot_distributions(runs, out)
+            distributions = True
             print(f"distributions -> {out / 'distributions.png'}", file=log)
-    written.append(write_report(out, all_rows, preset=preset, store=store, sweep=report))
+    written.append(write_report(out, all_rows, preset=preset, store=store, sweep=report, distributions=distributions))
     for line in written_summary(out, written):
         print(line, file=log)
     return all_rows
