@@ -198,3 +198,28 @@ def test_sweep_shows_no_eta_until_a_few_runs_finished():
     short.advance(stored=1)
     short.advance(stored=1)
     assert not short.stream.getvalue().splitlines()[-1].endswith("ETA --:--")
+
+
+def test_sweep_eta_scales_the_elapsed_time_by_the_planned_work_left(monkeypatch):
+    from deltamix.sweeps import runner
+
+    clock = [100.0]
+    monkeypatch.setattr(runner.time, "monotonic", lambda: clock[0])
+    stream = io.StringIO()
+    bar = runner._Progress(10, stream, costs=[1.0] * 5 + [10.0] * 5)
+    for _ in range(5):
+        clock[0] += 2.0
+        bar.advance(stored=1, cost=1.0)
+    # 10 s for 5 units of work, 50 left: 100 s (a runs-per-second ETA would say 10 s)
+    assert stream.getvalue().splitlines()[-1].endswith("ETA 01:40")
+
+
+def test_planned_cost_weights_md_collisions_above_dsmc_ones():
+    from deltamix.paper.reproduce import QUICK, run_spec
+    from deltamix.paper.cases import case_three
+    from deltamix.sweeps.runner import planned_cost
+
+    dsmc = planned_cost(run_spec(case_three(5.0, 0.7, 0.0), "dsmc", QUICK))
+    md = planned_cost(run_spec(case_three(5.0, 0.7, 0.01), "md", QUICK))
+    assert dsmc == QUICK.dsmc_particles * QUICK.dsmc_collisions_per_particle
+    assert 1.0 < md / dsmc < 10.0  # 10× fewer MD collisions, each ~30–45× dearer

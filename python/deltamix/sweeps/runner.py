@@ -35,7 +35,7 @@ import traceback
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, Iterable, List, Mapping, Optional, TextIO, Union
+from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, TextIO, Union
 
 from ..engines.progress import Bar
 from .executors import LocalProcessExecutor
@@ -212,20 +212,41 @@ class SweepInterrupted(KeyboardInterrupt):
 
 #: ``sweep [####....] 3/40 runs (3 stored, 1 failed)  elapsed 00:12  ETA 02:28``
 _BAR_FORMAT = "sweep [{bar:24}] {n_fmt}/{total_fmt} runs ({desc})  elapsed {elapsed}  ETA {remaining}"
-#: The same until :data:`ETA_AFTER` runs have finished: no ETA yet. The first runs' rate is no
-#: estimate of the sweep's (the first one pays the workers' start-up: after it, the rate-based ETA
-#: of the quick reproduction said 7–9 min for a 2.5–4 min sweep).
-_BAR_FORMAT_NO_ETA = "sweep [{bar:24}] {n_fmt}/{total_fmt} runs ({desc})  elapsed {elapsed}  ETA --:--"
-#: How many runs must have finished before the bar shows an ETA (fewer in a shorter sweep).
+#: How many runs must have finished before the bar shows an ETA (fewer in a shorter sweep): the
+#: first one pays the workers' start-up (after it, a runs-per-second ETA of the quick reproduction
+#: said 7–9 min for a 2.5–4 min sweep). Until then the bar says ``ETA --:--``.
 ETA_AFTER = 5
+
+#: Collisions per second of one worker, relative to DSMC's, by method (calibrated on the quick
+#: reproduction, 2 cores: DSMC ~1e7 collisions/s; MD 2.2e5 at φ = 0.0016 to 7e5 at φ = 0.2,
+#: roughly ∝ φ^¼). Only the ratios matter: the ETA scales the elapsed time by planned work.
+_MD_RELATIVE_RATE = 0.022
+
+
+def planned_cost(spec: RunSpec) -> float:
+    """A run's planned work in DSMC-collision units: ``particles × collisions_per_particle``, an
+    MD collision weighted by the measured MD/DSMC cost ratio (which falls with φ as ``φ^¼``). A
+    theory run, or one without those parameters, costs 1."""
+    parameters = getattr(spec, "parameters", {}) or {}
+    try:
+        collisions = float(parameters["particles"]) * float(parameters["collisions_per_particle"])
+    except (KeyError, TypeError, ValueError):
+        return 1.0
+    if getattr(spec, "method", None) == "md":
+        phi = max(float(getattr(spec.to_system(), "phi", 0.0016) or 0.0016), 1e-4)
+        return collisions / (_MD_RELATIVE_RATE * (phi / 0.0016) ** 0.25)
+    return max(collisions, 1.0)
 
 
 class _Progress:
     """A bar over runs on a text stream: a tqdm bar redrawn in place on a terminal; on any other
     stream (a log) one line per finished run, in the same format. ``stream`` None: silent."""
 
-    def __init__(self, total: int, stream: Optional[TextIO]):
+    def __init__(self, total: int, stream: Optional[TextIO], costs: Optional[Sequence[float]] = None):
         self.total = total
+        # the ETA: elapsed × (planned work left)/(planned work done); one unit a run without costs
+        self.total_cost = float(sum(costs)) if costs is not None else float(total)
+        self.done_cost = 0.0
         self.stream = stream
         self.terminal = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
         self.start = time.monotonic()
@@ -237,17 +258,26 @@ class _Progress:
     def _counts(self) -> str:
         return f"{self.stored} stored" + (f", {self.failed} failed" if self.failed else "")
 
-    def _format(self) -> str:
+    def eta(self) -> str:
+        """``MM:SS`` left, from the planned work done so far; ``--:--`` before :data:`ETA_AFTER` runs."""
         done = self.stored + self.failed
-        return _BAR_FORMAT if done >= min(ETA_AFTER, self.total) else _BAR_FORMAT_NO_ETA
+        if done < min(ETA_AFTER, self.total) or self.done_cost <= 0:
+            return "--:--"
+        elapsed = time.monotonic() - self.start
+        left = max(self.total_cost - self.done_cost, 0.0)
+        return Bar.format_interval(elapsed * left / self.done_cost)
+
+    def _format(self) -> str:
+        return _BAR_FORMAT.replace("{remaining}", self.eta())
 
     def line(self) -> str:
         return Bar.format_meter(self.stored + self.failed, self.total, time.monotonic() - self.start,
                                 bar_format=self._format(), ascii=".#", prefix=self._counts())
 
-    def advance(self, *, stored: int = 0, failed: int = 0) -> None:
+    def advance(self, *, stored: int = 0, failed: int = 0, cost: Optional[float] = None) -> None:
         self.stored += stored
         self.failed += failed
+        self.done_cost += float(stored + failed) if cost is None else float(cost)
         if self.stream is None:
             return
         if self._bar is not None:
@@ -261,6 +291,7 @@ class _Progress:
     def draw(self) -> None:
         """Redraws the terminal bar (its clock) at most once a second."""
         if self._bar is not None:
+            self._bar.bar_format = self._format()
             self._bar.update(0)
 
     def message(self, text: str) -> None:
@@ -317,7 +348,7 @@ def run_sweep(
     todo = [spec for spec in unique if not store.has(spec)]
     report.already_stored = report.total - len(todo)
     stream = sys.stderr if progress is True else (progress or None)
-    bar = _Progress(len(todo), stream)
+    bar = _Progress(len(todo), stream, costs=[planned_cost(spec) for spec in todo])
     if not todo:
         report.wall_seconds = time.monotonic() - started
         bar.close(report.summary())
@@ -335,7 +366,7 @@ def run_sweep(
     def fail(spec: RunSpec, error: str, trace: str, host: Optional[str]) -> None:
         store.record_failure(spec, error, trace, host=host)
         report.failed.append(FailedRun(spec, spec.key(), error, trace, host))
-        bar.advance(failed=1)
+        bar.advance(failed=1, cost=planned_cost(spec))
         bar.message(f"sweep: run {spec.key()} failed on {host or 'a worker'}: {error}\n"
                     f"       spec: {spec.describe()}")
 
@@ -360,7 +391,7 @@ def run_sweep(
             report.duplicates += status == "duplicate"
             store.clear_failure(spec)
             report.stored.append(spec)
-            bar.advance(stored=1)
+            bar.advance(stored=1, cost=planned_cost(spec))
 
     def recover_from_dead_worker() -> None:
         """The local pool broke (a worker died): every unfinished run is lost with it. Charge the
@@ -386,7 +417,7 @@ def run_sweep(
             key = spec.key()
             if store.has(spec):
                 report.stored.append(spec)
-                bar.advance(stored=1)
+                bar.advance(stored=1, cost=planned_cost(spec))
                 continue
             if key in charged:
                 crashes[key] = crashes.get(key, 0) + 1
