@@ -210,7 +210,8 @@ def test_sweep_eta_scales_the_elapsed_time_by_the_planned_work_left(monkeypatch)
     for _ in range(5):
         clock[0] += 2.0
         bar.advance(stored=1, cost=1.0)
-    # 10 s for 5 units of work, 50 left: 100 s (a runs-per-second ETA would say 10 s)
+    # 8 s for the 4 units of work after the first run, 50 left: 100 s (a runs-per-second ETA
+    # would say 10 s)
     assert stream.getvalue().splitlines()[-1].endswith("ETA 01:40")
 
 

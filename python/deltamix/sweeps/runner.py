@@ -214,7 +214,8 @@ class SweepInterrupted(KeyboardInterrupt):
 _BAR_FORMAT = "sweep [{bar:24}] {n_fmt}/{total_fmt} runs ({desc})  elapsed {elapsed}  ETA {remaining}"
 #: How many runs must have finished before the bar shows an ETA (fewer in a shorter sweep): the
 #: first one pays the workers' start-up (after it, a runs-per-second ETA of the quick reproduction
-#: said 7–9 min for a 2.5–4 min sweep). Until then the bar says ``ETA --:--``.
+#: said 7–9 min for a 2.5–4 min sweep). Until then the bar says ``ETA --:--``; from then on the
+#: ETA is the planned work left (:func:`planned_cost`) at the rate measured since the first run.
 ETA_AFTER = 5
 
 #: Collisions per second of one worker, relative to DSMC's, by method (calibrated on the quick
@@ -247,6 +248,7 @@ class _Progress:
         # the ETA: elapsed × (planned work left)/(planned work done); one unit a run without costs
         self.total_cost = float(sum(costs)) if costs is not None else float(total)
         self.done_cost = 0.0
+        self._first: Optional[tuple] = None  # (time, cost) of the first finished run
         self.stream = stream
         self.terminal = bool(stream is not None and getattr(stream, "isatty", lambda: False)())
         self.start = time.monotonic()
@@ -263,9 +265,14 @@ class _Progress:
         done = self.stored + self.failed
         if done < min(ETA_AFTER, self.total) or self.done_cost <= 0:
             return "--:--"
-        elapsed = time.monotonic() - self.start
+        now = time.monotonic()
         left = max(self.total_cost - self.done_cost, 0.0)
-        return Bar.format_interval(elapsed * left / self.done_cost)
+        # the rate since the first run finished: the workers' start-up (a second or more, the
+        # most of the first runs' time) is no part of the rate of the runs still to come
+        first_time, first_cost = self._first or (self.start, 0.0)
+        if now > first_time and self.done_cost > first_cost:
+            return Bar.format_interval((now - first_time) * left / (self.done_cost - first_cost))
+        return Bar.format_interval((now - self.start) * left / self.done_cost)
 
     def _format(self) -> str:
         return _BAR_FORMAT.replace("{remaining}", self.eta())
@@ -275,9 +282,12 @@ class _Progress:
                                 bar_format=self._format(), ascii=".#", prefix=self._counts())
 
     def advance(self, *, stored: int = 0, failed: int = 0, cost: Optional[float] = None) -> None:
+        finished_before = self.stored + self.failed
         self.stored += stored
         self.failed += failed
         self.done_cost += float(stored + failed) if cost is None else float(cost)
+        if finished_before == 0 and self.stored + self.failed > 0:
+            self._first = (time.monotonic(), self.done_cost)
         if self.stream is None:
             return
         if self._bar is not None:
