@@ -237,7 +237,8 @@ def draw_figure(figure: Figure, rows: Sequence[dict]):
                 if line:
                     label = curve.label if approximation == "maxwellian" else f"{curve.label}, Sonine"
                     axis.plot([r[panel.x_name] for r in line], [r[panel.y_name] for r in line], style, color=color,
-                              label=label if len(panel.curves) > 1 or approximation == "sonine" else "Enskog theory")
+                              label=label if len(panel.curves) > 1 or approximation == "sonine"
+                              else f"Enskog theory, φ={figure.theory_phi:g}")
             for method in ("dsmc", "md"):
                 for phi in sorted({r["phi"] for r in mine if r["method"] == method}):
                     points = [r for r in mine if r["method"] == method and r["phi"] == phi and r[panel.y_name] != ""]
