@@ -406,16 +406,8 @@ def run(
         particles = _check_count("particles", particles, 2)
     collisions_per_particle = _check_positive("collisions_per_particle", collisions_per_particle)
     if resume is not None:
-        simulation = Simulation.load_checkpoint(resume)
-        if system is not None and simulation.system != system:
-            raise ValueError(f"resume: the checkpoint {resume} holds a different system than the one given")
-        if particles is not None and simulation.particles != particles:
-            raise ValueError(f"particles: the checkpoint {resume} has N = {simulation.particles}, got {particles}")
+        simulation = Simulation.resumed(resume, system, particles, seed)
         particles = simulation.particles
-        if seed is not None and seed != simulation.seed:
-            raise ValueError(f"seed: a resumed run continues its checkpoint's random stream, seed {simulation.seed}; "
-                             f"got {seed}: leave the seed out (or give the checkpoint's)")
-        simulation.interrupted = False
         total = simulation.collisions + planned_collisions(collisions_per_particle, particles)
         if simulation.plan.get("collisions") != total:
             first = simulation.config()["histogram_from_collisions"]

@@ -532,17 +532,9 @@ def run(
     if snapshot_every is not None and not (math.isfinite(snapshot_every) and snapshot_every > 0):
         raise ValueError(f"snapshot_every: must be > 0 collisions per particle, got {snapshot_every!r}")
     if resume is not None:
-        simulation = Simulation.load_checkpoint(resume)
-        if system is not None and simulation.system != system:
-            raise ValueError(f"resume: the checkpoint {resume} holds a different system than the one given")
-        if particles is not None and simulation.particles != particles:
-            raise ValueError(f"particles: the checkpoint {resume} has N = {simulation.particles}, got {particles}")
+        simulation = Simulation.resumed(resume, system, particles, seed)
         particles = simulation.particles
-        if seed is not None and seed != simulation.seed:
-            raise ValueError(f"seed: a resumed run continues its checkpoint's random stream, seed {simulation.seed}; "
-                             f"got {seed}: leave the seed out (or give the checkpoint's)")
         planned_collisions(collisions_per_particle, particles)
-        simulation.interrupted = False
     else:
         if system is None or particles is None:
             raise ValueError("system, particles: both are needed unless a run is resumed from a checkpoint")

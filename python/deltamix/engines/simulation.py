@@ -9,8 +9,9 @@ snapshots; DSMC: the run's plan, the speed histograms).
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from pathlib import Path
-from typing import Any, Union
+from typing import Any, Optional, Union
 
 import numpy as np
 
@@ -25,9 +26,9 @@ def read_only(array: np.ndarray) -> np.ndarray:
     return array
 
 
-class EngineSimulation:
-    """The base of both engines' ``Simulation``; subclasses provide ``checkpoint_bytes()`` and
-    the classmethod ``from_checkpoint_bytes(data)``."""
+class EngineSimulation(ABC):
+    """The base of both engines' ``Simulation``: each engine module implements
+    :meth:`checkpoint_bytes` and :meth:`from_checkpoint_bytes`; the rest is shared."""
 
     _engine: Any
 
@@ -55,12 +56,14 @@ class EngineSimulation:
         """True if both engines are in exactly the same state (every bit)."""
         return self._engine.same_state(other._engine)
 
-    def checkpoint_bytes(self) -> bytes:  # pragma: no cover - every engine module defines it
-        raise NotImplementedError
+    @abstractmethod
+    def checkpoint_bytes(self) -> bytes:
+        """The whole state as the bytes of one deltamix checkpoint."""
 
     @classmethod
-    def from_checkpoint_bytes(cls, data: bytes) -> "EngineSimulation":  # pragma: no cover
-        raise NotImplementedError
+    @abstractmethod
+    def from_checkpoint_bytes(cls, data: bytes) -> "EngineSimulation":
+        """The simulation of :meth:`checkpoint_bytes`' bytes."""
 
     def save_checkpoint(self, path: Union[str, Path]) -> None:
         """Writes the whole state (engine, system, bookkeeping) atomically: temporary file,
@@ -71,3 +74,20 @@ class EngineSimulation:
     def load_checkpoint(cls, path: Union[str, Path]):
         """Restores a simulation written by :meth:`save_checkpoint`."""
         return cls.from_checkpoint_bytes(_checkpoint.read(path))
+
+    @classmethod
+    def resumed(cls, path: Union[str, Path], system=None, particles: Optional[int] = None,
+                seed: Optional[int] = None):
+        """The simulation of the checkpoint ``path``, ready to go on: ``system``, ``particles``
+        and ``seed`` may be left out (the checkpoint has them) and, given, must be its own;
+        ValueError naming the field otherwise."""
+        simulation = cls.load_checkpoint(path)
+        if system is not None and simulation.system != system:
+            raise ValueError(f"resume: the checkpoint {path} holds a different system than the one given")
+        if particles is not None and simulation.particles != particles:
+            raise ValueError(f"particles: the checkpoint {path} has N = {simulation.particles}, got {particles}")
+        if seed is not None and seed != simulation.seed:
+            raise ValueError(f"seed: a resumed run continues its checkpoint's random stream, seed {simulation.seed}; "
+                             f"got {seed}: leave the seed out (or give the checkpoint's)")
+        simulation.interrupted = False
+        return simulation
