@@ -6,6 +6,7 @@ mod diffusion;
 mod dsmc;
 mod md;
 mod rule;
+mod viscosity;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {

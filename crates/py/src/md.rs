@@ -366,6 +366,19 @@ impl MdSimulation {
         crate::diffusion::lags_dict(py, self.engine.diffusion())
     }
 
+    /// Switches the Einstein–Helfand viscosity measurement on from now (see
+    /// deltamix_core::md::viscosity); `None` takes the core's default.
+    #[pyo3(signature = (every=None, points=None, factor=None))]
+    fn enable_viscosity(&mut self, every: Option<u64>, points: Option<usize>, factor: Option<usize>) -> PyResult<()> {
+        let config = crate::viscosity::config_from(every, points, factor)?;
+        self.engine.enable_viscosity(config).map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
+    /// The viscosity measurement's lags and snapshots (`None` when it is off).
+    fn viscosity<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        crate::viscosity::lags_dict(py, self.engine.viscosity())
+    }
+
     /// What the preparation of the initial state did and cost, a dict: `placement` (resolved),
     /// `push_sweeps`, `melt_collisions` (pair collisions, not counted in `collisions`),
     /// `melt_stop` ("none", "fixed", "fluid", "cap", "frozen"), `melt_frequency` (collisions

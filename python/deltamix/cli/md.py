@@ -1,6 +1,6 @@
 """``deltamix md SYSTEM.toml --particles N --collisions-per-particle C [--seed S] [--json]
 [--snapshots FILE.gsd [--snapshot-every C]] [--checkpoint FILE] [--resume FILE] [--gij FILE.csv]
-[--msd FILE.csv] [--vacf FILE.csv] [--melt-collisions-per-particle C]``: an event-driven MD run (:mod:`deltamix.engines.md`), its steady averages as a table or one JSON
+[--msd FILE.csv] [--vacf FILE.csv] [--helfand FILE.csv] [--melt-collisions-per-particle C]``: an event-driven MD run (:mod:`deltamix.engines.md`), its steady averages as a table or one JSON
 object."""
 
 from __future__ import annotations
@@ -32,6 +32,9 @@ def add_command(commands) -> None:
     parser.add_argument("--gij", metavar="FILE.csv", help="write g_ij(r) (all and approaching pairs) over the averaged window (the full-range "
                         "histograms are then taken every 10 samples: the run takes about 3x as long)")
     add_diffusion_arguments(parser, msd=True)
+    parser.add_argument("--helfand", metavar="FILE.csv",
+                        help="measure the shear viscosity by Einstein-Helfand; write the Helfand moments' mean-square "
+                             "increment and eta(lag) (docs/md.md, Shear viscosity)")
     parser.add_argument("--melt-collisions-per-particle", metavar="C", type=_non_negative_float,
                         help="melt a dense start for exactly C elastic collisions per particle "
                              "(default: until the fluid is there, measured)")
@@ -91,7 +94,8 @@ def _table(result: SimulationResult) -> str:
     homogeneous = extra.get("homogeneous")
     lines.append(f"  homogeneous   = {homogeneous} (max S(k_min) = {extra.get('structure_factor_kmin_max', float('nan')):.3g})")
     lines += diffusion_lines(result)
-    for key in ("gij_file", "msd_file", "vacf_file", "checkpoint_file", "snapshots_file"):
+    lines += _helfand_lines(result)
+    for key in ("gij_file", "msd_file", "vacf_file", "helfand_file", "checkpoint_file", "snapshots_file"):
         if key in extra:
             lines.append(f"  {key.replace('_', ' ')}: {extra[key]}")
     return "\n".join(lines)
@@ -110,7 +114,7 @@ def command_md(args) -> int:
         raise UsageError("--snapshot-every: needs --snapshots FILE.gsd")
     for option, path, suffix, what in (("--snapshots", args.snapshots, ".gsd", "a GSD trajectory"),
                                        ("--gij", args.gij, ".csv", "CSV"), ("--msd", args.msd, ".csv", "CSV"),
-                                       ("--vacf", args.vacf, ".csv", "CSV")):
+                                       ("--vacf", args.vacf, ".csv", "CSV"), ("--helfand", args.helfand, ".csv", "CSV")):
         check_output_file(option, path, suffix, what)
 
     def simulate() -> SimulationResult:
@@ -121,7 +125,7 @@ def command_md(args) -> int:
             return run(
                 system, particles, args.collisions_per_particle, args.seed,
                 snapshots=args.snapshots, snapshot_every=args.snapshot_every, checkpoint=args.checkpoint,
-                checkpoint_every=args.checkpoint_every, resume=args.resume, gij=args.gij, msd=args.msd, vacf=args.vacf,
+                checkpoint_every=args.checkpoint_every, resume=args.resume, gij=args.gij, msd=args.msd, vacf=args.vacf, helfand=args.helfand,
                 progress=progress, preparing=None if args.resume else preparing, **options,
             )
         finally:
@@ -133,3 +137,14 @@ def command_md(args) -> int:
         return f" ({result.parameters['collisions_per_particle']:.6g} per particle){where}"
 
     return run_simulation(args, simulate, _table, interruption)
+
+
+def _helfand_lines(result: SimulationResult) -> "list[str]":
+    """The table's line of the Einstein–Helfand viscosity (none when it was off)."""
+    if "eta_helfand" not in result.extra:
+        return []
+    eta, err, star = (result.extra.get(k) for k in ("eta_helfand", "eta_helfand_err", "eta_helfand_star"))
+    if eta is None:
+        return ["  eta (Einstein-Helfand) = n/a (run too short for the plateau)"]
+    shown = f"{eta:.6g} ± {err:.2g}" if err is not None else f"{eta:.6g}"
+    return [f"  eta (Einstein-Helfand) = {shown}, eta* = {star:.6g}"]

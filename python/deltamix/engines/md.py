@@ -54,6 +54,7 @@ from .interrupt import check_checkpoint_every, periodic_checkpoints
 from .limits import check_memory, check_series_memory, cooled_to_floor, cooling_floor_note, planned_collisions
 from .results import SimulationResult, TimeSeries
 from .simulation import EngineSimulation, check_diffusion_request, diffusion_state_exists, read_only
+from .viscosity import HelfandViscosity, check_viscosity_request
 from .statistics import steady_state_average
 
 __all__ = [
@@ -188,7 +189,7 @@ def _default_temperature(system: System) -> float:
         return unit
 
 
-class Simulation(EngineSimulation):
+class Simulation(EngineSimulation, HelfandViscosity):
     """A stateful event-driven MD simulation of ``system`` with ``particles`` particles.
 
     Parameters
@@ -263,6 +264,7 @@ class Simulation(EngineSimulation):
         position_every: Optional[int] = None,
         preparing: Optional[Callable[[str, float], None]] = None,
         sample_every_collisions: Optional[int] = None,
+        viscosity: bool = False,
     ):
         if not isinstance(system, System):
             raise TypeError("system: must be a deltamix.System")
@@ -311,6 +313,8 @@ class Simulation(EngineSimulation):
             sample_every_collisions=given(sample_every_collisions, int),
         )
         self._setup(engine, system, wall_seconds=0.0, interrupted=False, preparation=engine.preparation())
+        if viscosity:  # the Einstein–Helfand measurement from the first sample (engines/viscosity.py)
+            self.enable_viscosity()
         if preparing is not None:
             preparing("ready", 1.0)
 
@@ -530,6 +534,7 @@ class Simulation(EngineSimulation):
         result.extra.update(self._measured_extras(result))
         if diffusion_state_exists(result):
             result.extra.update(self.diffusion_results())
+            result.extra.update(self.viscosity_results(result))
         return result
 
     def _contact_values_from_collisions(self, start: int) -> dict:
@@ -617,6 +622,7 @@ def run(
     gij: Optional[Union[str, Path]] = None,
     msd: Optional[Union[str, Path]] = None,
     vacf: Optional[Union[str, Path]] = None,
+    helfand: Optional[Union[str, Path]] = None,
     progress: Optional[Callable[[int, int], None]] = None,
     preparing: Optional[Callable[[str, float], None]] = None,
     **options,
@@ -639,6 +645,9 @@ def run(
     ``msd``, ``vacf``: switch the self-diffusion measurement on (docs/diffusion.md; kept on
     if the resumed checkpoint has it) and write the MSD and the VACF tables as CSV at the end;
     the result then has ``D``, ``D_err``, ``D_star`` per species.
+    ``helfand``: switch the Einstein–Helfand viscosity measurement on (kept on if the resumed
+    checkpoint has it) and write its lag table as CSV at the end; the result then has
+    ``eta_helfand``, ``eta_helfand_err``, ``eta_helfand_star`` (:mod:`deltamix.engines.viscosity`).
     ``progress(done, total)`` is called between chunks, ``preparing(stage, fraction)`` while the
     initial state is prepared (see :class:`Simulation`). ``options`` go to :class:`Simulation`.
     A run of 2C and a run of C resumed for C give identical results (wall time aside).
@@ -658,6 +667,7 @@ def run(
             raise ValueError("system, particles: both are needed unless a run is resumed from a checkpoint")
         planned_collisions(collisions_per_particle, particles)  # refused before anything is allocated
         check_diffusion_request(system, {"vacf": vacf, "msd": msd})
+        check_viscosity_request(system, helfand)
         if gij is not None and options.get("gr_every") is None:
             options = dict(options, gr_every=GIJ_EVERY)
         simulation = Simulation(system, particles, seed=0 if seed is None else seed, preparing=preparing, **options)
@@ -671,6 +681,9 @@ def run(
     check_diffusion_request(simulation.system, {"vacf": vacf, "msd": msd})
     if (msd is not None or vacf is not None) and simulation.diffusion() is None:
         simulation.enable_diffusion()
+    check_viscosity_request(simulation.system, helfand)
+    if helfand is not None and simulation._engine.viscosity() is None:
+        simulation.enable_viscosity()
     total = int(round(collisions_per_particle * particles / 2.0))
     chunk = max(1, total // 100)
     if snapshots is not None and snapshot_every is not None:
@@ -720,6 +733,7 @@ def run(
         if vacf is not None:
             measurement.write_vacf(vacf)
             result.extra["vacf_file"] = str(vacf)
+    _write_helfand(simulation, result, helfand)
     if checkpoint is not None:
         result.extra["checkpoint_file"] = str(checkpoint)
     if snapshots is not None:
@@ -727,3 +741,15 @@ def run(
     if stopped_early is not None:
         result.extra["stopped_early"] = stopped_early
     return result
+
+
+def _write_helfand(simulation: Simulation, result: SimulationResult, path: Optional[Union[str, Path]]) -> None:
+    """Writes the Einstein–Helfand lag table to ``path`` (when asked) if the run has a steady window."""
+    if path is None:
+        return
+    measurement = simulation.helfand(result)
+    if measurement is None:
+        result.extra["helfand_file"] = None
+        return
+    measurement.write(path)
+    result.extra["helfand_file"] = str(path)

@@ -30,9 +30,9 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
 /// The engine kind written in the container: "md-2" since the window moment sums, the contact
-/// counts and the diffusion measurement joined the state ("md" of an earlier version is refused
-/// by name, never misread).
-pub const KIND: &str = "md-2";
+/// counts and the diffusion measurement joined the state, "md-3" since the viscosity
+/// measurement did ("md", "md-2" of an earlier version are refused by name, never misread).
+pub const KIND: &str = "md-3";
 
 /// The saved state of an engine of either dimension (per-particle arrays flat, `N·d` for
 /// vectors).
@@ -56,6 +56,7 @@ pub(crate) struct SavedState {
     rng: Xoshiro256PlusPlus,
     measurements: Measurements,
     diffusion: Option<Diffusion>,
+    viscosity: Option<super::viscosity::Viscosity>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -164,6 +165,7 @@ impl SavedState {
             rng: engine.rng.clone(),
             measurements: engine.measurements.clone(),
             diffusion: engine.diffusion.as_deref().cloned(),
+            viscosity: engine.viscosity.as_deref().cloned(),
         }
     }
 
@@ -261,6 +263,10 @@ impl SavedState {
             diffusion.check(self.ids.len())?;
         }
         let diffusion = self.diffusion.map(Box::new);
+        if let Some(viscosity) = &self.viscosity {
+            viscosity.check(D)?;
+        }
+        let viscosity = self.viscosity.map(Box::new);
 
         let sigma2 = sigma.iter().map(|x| x * x).collect();
         let keys: Vec<f64> = particles.iter().map(|e| e.prediction.key()).collect();
@@ -283,6 +289,7 @@ impl SavedState {
             rng: self.rng,
             measurements: self.measurements,
             diffusion,
+            viscosity,
             ids: self.ids,
             lists,
             scratch: Spare(Vec::new()),

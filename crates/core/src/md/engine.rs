@@ -88,6 +88,8 @@ pub struct MdEngine<const D: usize> {
     pub(crate) codegen: Codegen,
     /// The self-diffusion measurement, when switched on ([`super::diffusion`]).
     pub(crate) diffusion: Option<Box<Diffusion>>,
+    /// The Einstein–Helfand viscosity measurement, when switched on ([`super::viscosity`]).
+    pub(crate) viscosity: Option<Box<super::viscosity::Viscosity>>,
 }
 
 /// Events between time re-basings (and renumberings), in units of N (at least 1024 events).
@@ -142,6 +144,7 @@ impl<const D: usize> MdEngine<D> {
             && self.ids == other.ids
             && self.lists.same_state(&other.lists)
             && self.diffusion == other.diffusion
+            && self.viscosity == other.viscosity
     }
 
     /// Brings particle `p` to the current time.
@@ -256,6 +259,9 @@ impl<const D: usize> MdEngine<D> {
                 diffusion.velocity_changed(a, &pa.vel, self.now);
                 diffusion.velocity_changed(b, &pb.vel, self.now);
             }
+            if let Some(viscosity) = &mut self.viscosity {
+                viscosity.collision(self.now, &r, rule.mass_1, rule.mass_2, &pa.vel, &pb.vel, &va, &vb);
+            }
             let speed2 = |v: &[f64; D]| v.iter().map(|x| x * x).sum::<f64>();
             let changes = [
                 SpeedChange { species: ia, before: speed2(&pa.vel), after: speed2(&va) },
@@ -323,6 +329,9 @@ impl<const D: usize> MdEngine<D> {
         self.measurements.shift_time(now);
         if let Some(diffusion) = &mut self.diffusion {
             diffusion.shift_time(now);
+        }
+        if let Some(viscosity) = &mut self.viscosity {
+            viscosity.shift_time(now);
         }
         self.origin += now;
         self.now = 0.0;
@@ -454,6 +463,7 @@ impl<const D: usize> MdEngine<D> {
         };
         self.measurements.sample(&self.mixture, input);
         self.sample_diffusion();
+        self.sample_viscosity();
     }
 
     // -- observation (read-only) -----------------------------------------------------------

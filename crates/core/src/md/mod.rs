@@ -19,6 +19,7 @@ mod calendar;
 pub mod checkpoint;
 pub mod config;
 mod diffusion;
+pub mod viscosity;
 pub mod engine;
 mod grid;
 pub mod init;
@@ -134,6 +135,13 @@ impl Md {
     }
     pub fn diffusion(&self) -> Option<&crate::diffusion::Diffusion> {
         dispatch!(self, e => e.diffusion())
+    }
+    /// Switches the Einstein–Helfand viscosity measurement on ([`MdEngine::enable_viscosity`]).
+    pub fn enable_viscosity(&mut self, config: viscosity::ViscosityConfig) -> Result<()> {
+        dispatch!(self, e => e.enable_viscosity(config))
+    }
+    pub fn viscosity(&self) -> Option<&viscosity::Viscosity> {
+        dispatch!(self, e => e.viscosity())
     }
     pub fn time(&self) -> f64 {
         dispatch!(self, e => e.time())
