@@ -46,9 +46,9 @@ __all__ = ["HelfandMeasurement", "PLATEAU_MEAN_FREE_TIMES", "FIT_SPAN", "HELFAND
 #: The slope of ⟨ΔG²⟩ is fitted from the first lag of at least this many mean free times ...
 PLATEAU_MEAN_FREE_TIMES = 8.0
 #: ... up to this many times that lag.
-FIT_SPAN = 4.0
+FIT_SPAN = 2.0
 #: Time blocks for the error at most.
-HELFAND_BLOCKS = 8
+HELFAND_BLOCKS = 16
 #: Fewest blocks that give an error.
 MIN_BLOCKS = 4
 #: A block is at least this many of the longest fitted lag long.
@@ -63,12 +63,12 @@ def channel_weights(dim: int) -> np.ndarray:
     return np.array([2.0, 2.0, 2.0, 4 / 3, 4 / 3, 4 / 3]) / 10.0
 
 
-def check_viscosity_request(system, helfand) -> None:
-    """ValueError before the run when ``helfand`` (a path, or True) is asked for the homogeneous
-    cooling state (every Δ_ij = 0, some α_ij < 1): its stresses relax at a drifting T, so no
-    viscosity of a stationary state exists to measure."""
+def check_viscosity_request(system, helfand, name: str = "helfand") -> None:
+    """ValueError (naming the option ``name``) before the run when ``helfand`` (a path, or True) is
+    asked for the homogeneous cooling state (every Δ_ij = 0, some α_ij < 1): its stresses relax at
+    a drifting T, so no viscosity of a stationary state exists to measure."""
     if helfand not in (None, False) and system.delta_scale == 0 and bool((system.alpha < 1).any()):
-        raise ValueError("helfand: the homogeneous cooling state (every Δ_ij = 0) has no stationary state whose "
+        raise ValueError(f"{name}: the homogeneous cooling state (every Δ_ij = 0) has no stationary state whose "
                          "viscosity Einstein-Helfand could measure (T drifts); give some Δ_ij > 0, or leave the option out")
 
 
@@ -245,7 +245,7 @@ class HelfandViscosity:
         for name, value, low in (("every", every, 1), ("points", points, 2), ("factor", factor, 2)):
             if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low):
                 raise ValueError(f"{name}: must be an integer >= {low}, got {value!r}")
-        check_viscosity_request(self.system, True)
+        check_viscosity_request(self.system, True, "viscosity")
         if self.config().get("sample_every_collisions") is not None:
             raise ValueError("viscosity: the correlator needs samples at a fixed time interval; this simulation samples "
                              "every sample_every_collisions collisions")
