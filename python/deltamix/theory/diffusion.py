@@ -23,8 +23,9 @@ from typing import Optional, Sequence
 import numpy as np
 
 from ..system import System
-from . import _diffusion_pairs, maxwellian, sonine
-from .state import APPROXIMATIONS, NoSteadyStateError, SteadyState
+from . import _diffusion_pairs
+from .state import SteadyState
+from .transport_state import transport_state
 
 __all__ = ["reference_diffusion", "diffusion_coefficients", "DiffusionCoefficients", "pair_matrices", "ORDERS"]
 
@@ -161,37 +162,10 @@ def diffusion_coefficients(system: System, approximation: str = "maxwellian", or
     state lacks, not implemented)."""
     if order not in ORDERS:
         raise ValueError(f"order: must be one of {', '.join(map(str, ORDERS))}, got {order!r}")
-    if approximation not in APPROXIMATIONS:
-        raise ValueError(f"approximation: must be one of {', '.join(APPROXIMATIONS)}, got {approximation!r}")
-    elastic = bool(np.all(system.alpha == 1.0) and system.delta_scale == 0.0)
-    if temperature is not None and not elastic:
-        raise ValueError("temperature: only an elastic mixture (every α_ij = 1, every Δ_ij = 0) takes a "
-                         "temperature; this one has its own steady temperature")
-    if elastic:
-        if temperature is None:
-            raise NoSteadyStateError("collisions: every α_ij is 1 and every Δ_ij is 0, so any temperature is an "
-                                     "equilibrium; give the temperature (--temperature T)")
-        if not (temperature > 0 and math.isfinite(temperature)):
-            raise ValueError(f"temperature: must be a positive finite number, got {temperature}")
-        temperatures = np.full(system.species, float(temperature))
-        D, friction = _from_temperatures(system, temperatures, np.zeros(system.species), order)
-        return DiffusionCoefficients(system, _readonly(D), _readonly(D / reference_diffusion(system, temperature)),
-                                     float(temperature), _readonly(temperatures), _readonly(friction), order,
-                                     "equilibrium")
-    if system.delta_scale == 0.0:
-        raise NoSteadyStateError(
-            "collisions.delta: every Δ_ij is 0 with some α_ij < 1, so the gas cools (homogeneous cooling state); "
-            "its diffusion coefficients need the cooling terms of the Chapman–Enskog expansion, not implemented: "
-            "give some Δ_ij > 0 for a steady state")
-    # The dispatch of theory.steady_state (which this module cannot import: theory imports it).
-    if approximation == "maxwellian":
-        state = maxwellian.steady_state(system)
-    else:
-        state = sonine.steady_state(system, order=1 if approximation == "sonine" else 2)
-    mixture_temperature = state.T_star * system.mean_mass * system.delta_scale**2 / 2.0
-    temperatures = state.gamma * mixture_temperature
-    kurtosis = state.kurtosis if state.kurtosis is not None else np.zeros(system.species)
-    D, friction = _from_temperatures(system, temperatures, kurtosis, order)
-    return DiffusionCoefficients(system, _readonly(D), _readonly(D / reference_diffusion(system, mixture_temperature)),
-                                 float(mixture_temperature), _readonly(temperatures), _readonly(friction), order,
-                                 approximation, state)
+    where = transport_state(system, approximation, temperature, "diffusion coefficients need")
+    state = where.state
+    kurtosis = state.kurtosis if state is not None and state.kurtosis is not None else np.zeros(system.species)
+    D, friction = _from_temperatures(system, where.temperatures, kurtosis, order)
+    return DiffusionCoefficients(system, _readonly(D), _readonly(D / reference_diffusion(system, where.temperature)),
+                                 where.temperature, _readonly(np.array(where.temperatures, dtype=float)),
+                                 _readonly(friction), order, where.approximation, state)

@@ -20,9 +20,10 @@ from typing import Optional
 import numpy as np
 
 from ..system import System
-from . import _viscosity_pairs, maxwellian, sonine
+from . import _viscosity_pairs
 from .diffusion import _angular_constant
-from .state import APPROXIMATIONS, NoSteadyStateError, SteadyState
+from .state import SteadyState
+from .transport_state import transport_state
 
 __all__ = ["shear_viscosity", "reference_viscosity", "ShearViscosity", "ViscosityParts", "viscosity_parts"]
 
@@ -156,34 +157,9 @@ def shear_viscosity(system: System, approximation: str = "maxwellian",
     state; the kurtoses do not enter this order's collision integrals, which take Maxwellians).
     Raises :class:`NoSteadyStateError` for a cooling mixture or an elastic one without
     ``temperature``."""
-    if approximation not in APPROXIMATIONS:
-        raise ValueError(f"approximation: must be one of {', '.join(APPROXIMATIONS)}, got {approximation!r}")
-    elastic = bool(np.all(system.alpha == 1.0) and system.delta_scale == 0.0)
-    if temperature is not None and not elastic:
-        raise ValueError("temperature: only an elastic mixture (every α_ij = 1, every Δ_ij = 0) takes a "
-                         "temperature; this one has its own steady temperature")
-    state = None
-    if elastic:
-        if temperature is None:
-            raise NoSteadyStateError("collisions: every α_ij is 1 and every Δ_ij is 0, so any temperature is an "
-                                     "equilibrium; give the temperature (--temperature T)")
-        if not (temperature > 0 and math.isfinite(temperature)):
-            raise ValueError(f"temperature: must be a positive finite number, got {temperature}")
-        mixture_temperature = float(temperature)
-        temperatures = np.full(system.species, mixture_temperature)
-        approximation = "equilibrium"
-    else:
-        if system.delta_scale == 0.0:
-            raise NoSteadyStateError(
-                "collisions.delta: every Δ_ij is 0 with some α_ij < 1, so the gas cools (homogeneous cooling state); "
-                "its viscosity needs the cooling terms of the Chapman–Enskog expansion, not implemented: give some "
-                "Δ_ij > 0 for a steady state")
-        if approximation == "maxwellian":
-            state = maxwellian.steady_state(system)
-        else:
-            state = sonine.steady_state(system, order=1 if approximation == "sonine" else 2)
-        mixture_temperature = state.T_star * system.mean_mass * system.delta_scale**2 / 2.0
-        temperatures = state.gamma * mixture_temperature
+    where = transport_state(system, approximation, temperature, "viscosity needs")
+    state, approximation = where.state, where.approximation
+    mixture_temperature, temperatures = where.temperature, where.temperatures
     parts = viscosity_parts(system, temperatures)
     partial = np.array(parts.eta_partial)
     partial.setflags(write=False)
