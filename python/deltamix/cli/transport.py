@@ -28,8 +28,8 @@ def add_command(commands) -> None:
     parser.add_argument("--approximation", choices=theory.APPROXIMATIONS, default="maxwellian",
                         help="the steady-state theory giving the T_i (default maxwellian)")
     parser.add_argument("--order", type=int, choices=diffusion.ORDERS, default=1,
-                        help="Sonine order of the tagged-particle distribution (default 1; the viscosity is at "
-                             "the first order)")
+                        help="Sonine order of the tagged-particle distribution and of the viscosity's f^(1) "
+                             "(default 1)")
     parser.add_argument("--temperature", type=float, metavar="T",
                         help="the temperature of an elastic mixture (every alpha = 1, delta = 0), which has no "
                              "steady state of its own")
@@ -72,7 +72,7 @@ def _table(result: diffusion.DiffusionCoefficients, shear: viscosity.ShearViscos
     widths = [max(len(h), *(len(r[k]) for r in rows)) for k, h in enumerate(header)]
     lines += ["", "  " + _format_row(header, widths)] + ["  " + _format_row(r, widths) for r in rows]
     lines += ["", "  D_i in length²/time, D*_i = D_i/D_i⁰ (DESIGN §1), nu_i = T_i/(m_i D_i)", "",
-              "  Navier–Stokes viscosities, first Sonine order (mass/(length^{d−2} time)):",
+              f"  Navier–Stokes viscosities, Sonine order {shear.order} (mass/(length^{{d−2}} time)):",
               f"  eta            = {shear.eta:.10g}    (kinetic {shear.eta_kinetic:.10g}, collisional "
               f"{shear.eta_collisional:.10g})",
               f"  eta*           = {shear.eta_star:.10g}    (η/η⁰, DESIGN §1)",
@@ -97,7 +97,7 @@ def _sweep_rows(system: System, name: str, values: np.ndarray, approximation: st
             result = diffusion.diffusion_coefficients(member, approximation=approximation, order=order,
                                                       temperature=temperature if elastic else None)
             shear = viscosity.shear_viscosity(member, approximation=approximation,
-                                              temperature=temperature if elastic else None)
+                                              temperature=temperature if elastic else None, order=order)
         except theory.NoSteadyStateError as error:
             row["note"] = str(error).split("; use ")[0]
             rows.append(row)
@@ -145,7 +145,8 @@ def command_transport(args) -> int:
     _check_temperature(system, args.temperature)
     result = diffusion.diffusion_coefficients(system, approximation=args.approximation, order=args.order,
                                               temperature=args.temperature)
-    shear = viscosity.shear_viscosity(system, approximation=args.approximation, temperature=args.temperature)
+    shear = viscosity.shear_viscosity(system, approximation=args.approximation, temperature=args.temperature,
+                                      order=args.order)
     flow = None if args.shear_rate is None else shear_flow.uniform_shear_flow(system, float(args.shear_rate))
     if args.json:
         data = result.to_dict()

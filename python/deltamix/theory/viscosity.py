@@ -20,12 +20,16 @@ from typing import Optional
 import numpy as np
 
 from ..system import System
-from . import _viscosity_pairs
+from . import _viscosity2_pairs, _viscosity_pairs
 from .diffusion import _angular_constant
 from .state import SteadyState
 from .transport_state import transport_state
 
-__all__ = ["shear_viscosity", "reference_viscosity", "ShearViscosity", "ViscosityParts", "viscosity_parts"]
+__all__ = ["shear_viscosity", "reference_viscosity", "ShearViscosity", "ViscosityParts", "viscosity_parts", "ORDERS"]
+
+#: The Sonine orders of the shear part of f^(1): 1 keeps R(V) f_M, 2 adds R(V) S(V) f_M with
+#: S = (d+4)/2 − m V²/(2T_i) (docs/transport.md §9.4).
+ORDERS = (1, 2)
 
 
 @dataclass(frozen=True)
@@ -51,7 +55,8 @@ class ViscosityParts:
         return self.eta_transfer_perturbation + self.eta_transfer_local
 
 
-def viscosity_parts(system: System, temperatures, alpha=None, delta=None) -> ViscosityParts:
+def viscosity_parts(system: System, temperatures, alpha=None, delta=None, order: int = 1,
+                    kurtosis=None) -> ViscosityParts:
     """The Enskog shear and bulk viscosity at the first Sonine order with Maxwellian species at
     ``temperatures`` and the system's α, Δ (or the given matrices) and χ_ij, n (n = 1 at φ = 0):
     any temperatures, so that the collision-level limits (an inelastic gas without Δ, which has no
@@ -66,7 +71,16 @@ def viscosity_parts(system: System, temperatures, alpha=None, delta=None) -> Vis
         η_c = −¼ Σ_ij σ_ij^d m_ij n_i n_j χ_ij (C_d w_ij²/N_d)[c_i L_T,self + c_j L_T,cross]
               + Σ_ij σ_ij^{d+1} m_ij n_i n_j χ_ij [2(1+α_ij) sqrt(w_ij/2π) + Δ_ij] Ω_d/(2d(d+2)),
 
-    κ the last sum with Ω_d/(2d²) in place of Ω_d/(2d(d+2)). At φ = 0 the transfer terms vanish."""
+    κ the last sum with Ω_d/(2d²) in place of Ω_d/(2d(d+2)). At φ = 0 the transfer terms vanish.
+
+    ``order = 2`` (docs/transport.md §9.4) adds the trial function and weight R(V)S(V): the
+    equations become 2s × 2s (the generated :mod:`~deltamix.theory._viscosity2_pairs`), the
+    weight R S has the source ``−(d+4) T_i a2_i`` from the streaming term (``kurtosis`` the a2_i
+    of f^(0), default 0) plus its Enskog source, and the new coefficients carry momentum across
+    the contact too; ``coefficients`` are then the c_i of R. The collision integrals take
+    Maxwellians at both orders (the a2_i enter the source only)."""
+    if order not in ORDERS:
+        raise ValueError(f"order: must be one of {', '.join(map(str, ORDERS))}, got {order!r}")
     d = system.dim
     temperatures = np.asarray(temperatures, dtype=float)
     alpha = system.alpha if alpha is None else np.asarray(alpha, dtype=float)
@@ -90,16 +104,40 @@ def viscosity_parts(system: System, temperatures, alpha=None, delta=None) -> Vis
     source = _viscosity_pairs.source_integrals(float(d), r, b, eps)
     rate = n_i[None, :] * chi * masses[:, None] / n_d * c_d
     weight = rate * sigma ** (d - 1) * w**2.5
-    matrix = np.diag(np.sum(weight * l_self, axis=1)) + weight * l_cross
     rhs = 2.0 * temperatures + dense * np.sum(rate * sigma**d * w * source, axis=1)
-    c = np.linalg.solve(matrix, rhs)
-    partial = -masses * n_i * p**2 * c
     t_self, t_cross = _viscosity_pairs.transfer_integrals(float(d), r, 1.0 + alpha, 2.0 * delta / np.sqrt(w))
     pair = dense * sigma**d * reduced_mass * n_i[:, None] * n_i[None, :] * chi
-    perturbation = -0.25 * np.sum(pair * c_d * w**2 / n_d * (c[:, None] * t_self + c[None, :] * t_cross))
+    if order == 1:
+        matrix = np.diag(np.sum(weight * l_self, axis=1)) + weight * l_cross
+        c = np.linalg.solve(matrix, rhs)
+        transfer = c[:, None] * t_self + c[None, :] * t_cross
+    else:
+        c, c1 = _second_order(system, temperatures, kurtosis, weight, rate, w, r, b, eps, rhs, dense)
+        t1_self, t1_cross = _viscosity2_pairs.transfer_integrals2(d, r, 1.0 + alpha, 2.0 * delta / np.sqrt(w))
+        transfer = c[:, None] * t_self + c[None, :] * t_cross + c1[:, None] * t1_self + c1[None, :] * t1_cross
+    partial = -masses * n_i * p**2 * c
+    perturbation = -0.25 * np.sum(pair * c_d * w**2 / n_d * transfer)
     solid_angle = 2.0 * math.pi ** (d / 2) / math.gamma(d / 2)
     local = np.sum(pair * sigma * (2.0 * (1.0 + alpha) * np.sqrt(w / (2.0 * math.pi)) + delta)) * solid_angle / (2.0 * d)
     return ViscosityParts(c, partial, float(perturbation), float(local / (d + 2)), float(local / d))
+
+
+def _second_order(system, temperatures, kurtosis, weight, rate, w, r, b, eps, rhs0, dense):
+    """The 2s × 2s equations of the second Sonine order: rows (i, l), l the weight R or R S_i,
+    columns (j, k), k the trial function R or R S_j; returns the coefficients of R and of R S."""
+    d, s = system.dim, system.species
+    entries = _viscosity2_pairs.collision_integrals2(d, r, b, eps)
+    source1 = _viscosity2_pairs.source_integrals2(d, r, b, eps)
+    a2 = np.zeros(s) if kurtosis is None else np.asarray(kurtosis, dtype=float)
+    matrix = np.zeros((2 * s, 2 * s))
+    for l in range(2):
+        for k in range(2):
+            self_part, cross_part = weight * entries[f"self_{l}{k}"], weight * entries[f"cross_{l}{k}"]
+            block = np.diag(np.sum(self_part, axis=1)) + cross_part
+            matrix[l * s:(l + 1) * s, k * s:(k + 1) * s] = block
+    rhs1 = -(d + 4) * temperatures * a2 + dense * np.sum(rate * system.sigma**d * w * source1, axis=1)
+    solution = np.linalg.solve(matrix, np.concatenate([rhs0, rhs1]))
+    return solution[:s], solution[s:]
 
 
 def reference_viscosity(system: System, temperature: float) -> float:
@@ -136,6 +174,7 @@ class ShearViscosity:
     temperatures: np.ndarray
     approximation: str
     state: Optional[SteadyState] = None
+    order: int = 1
 
     def to_dict(self) -> dict:
         return {
@@ -145,22 +184,26 @@ class ShearViscosity:
             "bulk_viscosity": float(self.bulk_viscosity),
             "eta_star": float(self.eta_star),
             "eta_partial": [float(v) for v in self.eta_partial],
-            "eta_order": 1,
+            "eta_order": self.order,
         }
 
 
 def shear_viscosity(system: System, approximation: str = "maxwellian",
-                    temperature: Optional[float] = None) -> ShearViscosity:
+                    temperature: Optional[float] = None, order: int = 1) -> ShearViscosity:
     """The Enskog shear and bulk viscosities of the Δ-model mixture in its homogeneous steady state,
     first Sonine order (docs/transport.md §9). ``approximation`` and ``temperature`` as for
     :func:`~deltamix.theory.diffusion.diffusion_coefficients` (the T_i come from the steady
     state; the kurtoses do not enter this order's collision integrals, which take Maxwellians).
     Raises :class:`NoSteadyStateError` for a cooling mixture or an elastic one without
-    ``temperature``."""
+    ``temperature``. ``order = 2``: the second Sonine order (docs/transport.md §9.4; the
+    kurtoses of a Sonine steady state enter its source); η⁰ stays the first-order reference."""
+    if order not in ORDERS:
+        raise ValueError(f"order: must be one of {', '.join(map(str, ORDERS))}, got {order!r}")
     where = transport_state(system, approximation, temperature, "viscosity needs")
     state, approximation = where.state, where.approximation
     mixture_temperature, temperatures = where.temperature, where.temperatures
-    parts = viscosity_parts(system, temperatures)
+    kurtosis = state.kurtosis if state is not None and state.kurtosis is not None else None
+    parts = viscosity_parts(system, temperatures, order=order, kurtosis=kurtosis)
     partial = np.array(parts.eta_partial)
     partial.setflags(write=False)
     temps = np.array(temperatures, dtype=float)
@@ -168,4 +211,4 @@ def shear_viscosity(system: System, approximation: str = "maxwellian",
     eta = parts.eta_kinetic + parts.eta_collisional
     return ShearViscosity(system, eta, parts.eta_kinetic, parts.eta_collisional, parts.bulk_viscosity,
                           eta / reference_viscosity(system, mixture_temperature), partial, mixture_temperature, temps,
-                          approximation, state)
+                          approximation, state, order)
