@@ -2,8 +2,9 @@
 paper's figures (CSV, PNG, PDF) and the report, with the simulations behind their symbols run
 as one resumable sweep (:mod:`deltamix.paper.reproduce`).
 
-``deltamix reproduce --study diffusion [--quick | --full] [--out DIR]``: the diffusion study
-(:mod:`deltamix.paper.diffusion_study`, docs/studies.md) on the same store and sweeps."""
+``deltamix reproduce --study diffusion|shear [--quick | --full] [--out DIR]``: a study beyond
+the paper (:mod:`deltamix.paper.diffusion_study`, :mod:`deltamix.paper.shear_study`,
+docs/studies.md) on the same store and sweeps."""
 
 from __future__ import annotations
 
@@ -25,7 +26,8 @@ def add_command(commands) -> None:
     parser.add_argument("--out", default="results", help="output folder (default: results)")
     parser.add_argument("--study", choices=STUDIES, default=None,
                         help="a study beyond the paper instead of its figures: 'diffusion' (D* from theory, DSMC "
-                             "and MD; docs/studies.md)")
+                             "and MD), 'shear' (η* and the uniform-shear rheology from theory, DSMC and MD); "
+                             "docs/studies.md")
     parser.add_argument("--maxwellian-only", action="store_true",
                         help="draw only the paper's Maxwellian theory lines (default: also the first-Sonine lines, dashed)")
     add_executor_arguments(parser)
@@ -33,7 +35,7 @@ def add_command(commands) -> None:
 
 
 #: The studies ``--study`` runs.
-STUDIES = ("diffusion",)
+STUDIES = ("diffusion", "shear")
 
 
 def command_reproduce(args) -> int:
@@ -78,10 +80,14 @@ def command_reproduce(args) -> int:
 
 
 def command_study(args) -> int:
-    """``--study diffusion``: its sweep, figures and report into ``--out``."""
+    """``--study diffusion|shear``: its sweep, figures and report into ``--out``."""
+    import importlib
+
     from ..engines.interrupt import terminations_interrupt
-    from ..paper.diffusion_study import PRESETS, run_study
     from ..sweeps.runner import SweepWriteError
+
+    study = importlib.import_module(f"..paper.{args.study}_study", __package__)
+    PRESETS, run_study = study.PRESETS, study.run_study
 
     for option, given in (("--figure", args.figure), ("--theory-only", args.theory_only),
                           ("--maxwellian-only", args.maxwellian_only)):

@@ -15,7 +15,6 @@ misses (the paper's subject) does not enter the diffusion comparison.
 
 from __future__ import annotations
 
-import csv
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,15 +22,13 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from .. import theory
-from .._files import atomic_open
 from ..sweeps.runner import run_sweep
 from ..sweeps.spec import RunSpec
 from ..sweeps.store import ResultsStore
 from ..system import System
 from ..theory.diffusion import diffusion_coefficients
 from .cases import case_one, case_three, case_two
-from .figures import CASE_THREE_DENSITY_MARKERS
+from .study_common import MARKERS, PHI_COLORS, draw_symbols, marker, save_figure, steady_temperatures, write_rows
 
 __all__ = ["StudyPreset", "QUICK", "FULL", "PRESETS", "StudyCase", "CASES", "ORDERS", "APPROXIMATIONS",
            "PLOTTED_APPROXIMATION", "MARKERS", "marker", "tracer_system", "dsmc_spec", "md_spec", "alpha_specs",
@@ -50,25 +47,13 @@ PLOTTED_APPROXIMATION = "sonine"
 #: The line style of each Sonine order.
 ORDER_STYLES = {1: "-", 2: "--"}
 
-#: The symbols: DSMC circles (open), MD at φ = 0.01, 0.1, 0.2 circles, triangles, squares (filled),
-#: the convention of the paper's three-density Case III figures (Figs. 8, 9).
-MARKERS: Dict[tuple, str] = {("dsmc", 0.0): "o", **CASE_THREE_DENSITY_MARKERS}
 #: The MD densities of the D*-against-α figure.
 MD_PHIS = (0.01, 0.1, 0.2)
 #: The densities whose theory lines are drawn (φ = 0.01 is within 1 % of φ = 0 in D*).
 THEORY_LINE_PHIS = (0.0, 0.1, 0.2)
-PHI_COLORS = {0.0: "black", 0.01: "black", 0.1: "tab:blue", 0.2: "tab:red"}
 
 ALPHA_LINE = np.linspace(0.3, 0.99, 35)
 CONTRAST_LINE = np.geomspace(0.2, 5.0, 33)
-
-
-def marker(method: str, phi: float) -> str:
-    """The matplotlib marker of the ``(method, φ)`` symbols (:data:`MARKERS`)."""
-    for (m, p), symbol in MARKERS.items():
-        if m == method and abs(float(p) - float(phi)) < 1e-12:
-            return symbol
-    raise KeyError(f"no marker for {method} at φ = {phi:g}")
 
 
 @dataclass(frozen=True)
@@ -129,18 +114,12 @@ def tracer_system(contrast: float, alpha: float, fraction: float) -> System:
                   delta=[[c, c], [c, 1.0]])
 
 
-def _steady_temperatures(system: System) -> List[float]:
-    state = theory.steady_state(system)
-    unit = 0.5 * system.mean_mass * system.delta_scale**2
-    return [float(t * unit) for t in state.temperatures]
-
-
 def dsmc_spec(system: System, particles: int, collisions_per_particle: float, seed: int,
               tracers_per_species: Optional[int] = None) -> RunSpec:
     """A DSMC run with the diffusion measurement on (its VACF table in the run directory), from
     the theory's steady T_i."""
     parameters = {"particles": particles, "collisions_per_particle": collisions_per_particle,
-                  "initial_temperatures": _steady_temperatures(system), "vacf": "vacf.csv",
+                  "initial_temperatures": steady_temperatures(system), "vacf": "vacf.csv",
                   "tracers_per_species": particles if tracers_per_species is None else tracers_per_species}
     return RunSpec(system, "dsmc", parameters, seed=seed)
 
@@ -148,7 +127,7 @@ def dsmc_spec(system: System, particles: int, collisions_per_particle: float, se
 def md_spec(system: System, particles: int, collisions_per_particle: float, seed: int) -> RunSpec:
     """An MD run with the diffusion measurement on (MSD and VACF tables in the run directory),
     from the theory's mixture temperature."""
-    temperature = float(np.dot(system.fractions, _steady_temperatures(system)))
+    temperature = float(np.dot(system.fractions, steady_temperatures(system)))
     parameters = {"particles": particles, "collisions_per_particle": collisions_per_particle,
                   "temperature": temperature, "msd": "msd.csv", "vacf": "vacf.csv"}
     return RunSpec(system, "md", parameters, seed=seed)
@@ -285,31 +264,7 @@ def tracer_simulation_rows(preset: StudyPreset, store: ResultsStore) -> List[dic
     return rows
 
 
-def write_rows(path: Path, rows: Sequence[dict], columns: Sequence[str]) -> Path:
-    """The rows as CSV (atomically); an absent value is an empty field, never NaN."""
-    with atomic_open(path, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(columns), lineterminator="\n")
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: ("" if row.get(k) is None else row.get(k, "")) for k in columns})
-    return path
-
-
 # -- figures ------------------------------------------------------------------------------------
-
-
-def _symbols(axis, rows: Sequence[dict], x: str, y: str, method: str, phi: float, label: str) -> None:
-    found = [r for r in rows if r["method"] == method and abs(float(r.get("phi", 0.0)) - phi) < 1e-12
-             and r.get(y) is not None]
-    if not found:
-        return
-    color = PHI_COLORS.get(phi, "black")
-    filled = method == "md"
-    (line, _caps, _bars) = axis.errorbar([float(r[x]) for r in found], [float(r[y]) for r in found],
-                                         yerr=[float(r.get(f"{y}_err") or 0.0) for r in found],
-                                         fmt=marker(method, phi), color=color, ms=5, capsize=2, lw=0,
-                                         elinewidth=0.8, mfc=color if filled else "none", label=label)
-    line.set_gid(f"{method}-phi{phi:g}")
 
 
 def draw_alpha_figure(rows: Sequence[dict]):
@@ -336,9 +291,9 @@ def draw_alpha_figure(rows: Sequence[dict]):
                                   color=PHI_COLORS[phi], lw=1,
                                   label=f"theory order {order}, φ={phi:g}" if species == 1 and row_index == 0 else None)
             simulated = [r for r in rows if r["case"] == case.name and r["method"] != "theory"]
-            _symbols(axis, simulated, "alpha", y, "dsmc", 0.0, "DSMC" if species == 1 and row_index == 0 else None)
+            draw_symbols(axis, simulated, "alpha", y, "dsmc", 0.0, "DSMC" if species == 1 and row_index == 0 else None)
             for phi in MD_PHIS:
-                _symbols(axis, simulated, "alpha", y, "md", phi,
+                draw_symbols(axis, simulated, "alpha", y, "md", phi,
                          f"MD φ={phi:g}" if species == 1 and row_index == 0 else None)
             axis.set_title(f"{case.label}, species {species}", fontsize=9)
             axis.set_ylabel(rf"$D^*_{species}$")
@@ -366,7 +321,7 @@ def draw_tracer_figure(rows: Sequence[dict], preset: StudyPreset):
         axis.plot([r["contrast"] for r in line], [r["D_star_tracer"] for r in line], ORDER_STYLES[order],
                   color="black", lw=1, label=f"theory order {order}")
     dsmc_rows = [dict(r, phi=0.0) for r in rows if r["method"] == "dsmc"]
-    _symbols(axis, dsmc_rows, "contrast", "D_star_tracer", "dsmc", 0.0, "DSMC")
+    draw_symbols(axis, dsmc_rows, "contrast", "D_star_tracer", "dsmc", 0.0, "DSMC")
     axis.set_xscale("log")
     from matplotlib.ticker import NullFormatter, ScalarFormatter
 
@@ -380,18 +335,6 @@ def draw_tracer_figure(rows: Sequence[dict], preset: StudyPreset):
     axis.legend(fontsize=8, frameon=False)
     fig.tight_layout()
     return fig
-
-
-def _save(fig, directory: Path, stem: str) -> List[Path]:
-    import matplotlib.pyplot as plt
-
-    paths = []
-    for suffix in ("png", "pdf"):
-        path = directory / f"{stem}.{suffix}"
-        fig.savefig(path, dpi=150)
-        paths.append(path)
-    plt.close(fig)
-    return paths
 
 
 # -- the study ----------------------------------------------------------------------------------
@@ -415,8 +358,8 @@ def run_study(out: Path, preset: StudyPreset = QUICK, *, executor=None, workers:
     tracer_rows = tracer_theory_rows(preset) + tracer_simulation_rows(preset, store)
     written = [write_rows(out / "diffusion_alpha.csv", alpha_rows, ALPHA_COLUMNS),
                write_rows(out / "diffusion_tracer.csv", tracer_rows, TRACER_COLUMNS)]
-    written += _save(draw_alpha_figure(alpha_rows), out, "diffusion_alpha")
-    written += _save(draw_tracer_figure(tracer_rows, preset), out, "diffusion_tracer")
+    written += save_figure(draw_alpha_figure(alpha_rows), out, "diffusion_alpha")
+    written += save_figure(draw_tracer_figure(tracer_rows, preset), out, "diffusion_tracer")
     written.append(write_report(out, alpha_rows, tracer_rows, preset=preset, sweep=sweep,
                                  plotted=PLOTTED_APPROXIMATION))
     print(f"wrote {len(written)} files to {out}: " + ", ".join(p.name for p in written), file=log)
