@@ -49,6 +49,7 @@ fn main() {
         histogram_bins: 1,
         histogram_max_speed: 6.0,
         histogram_from_collisions: u64::MAX,
+        shear_rate: 0.0,
     };
     let mut dsmc = Dsmc::new(&mixture, &config).unwrap();
     // Relax first (2 collisions per particle, as in bench/bench_dsmc.py), then time.

@@ -28,6 +28,7 @@ fn config(particles: usize, seed: u64, temperatures: Vec<f64>, sample_interval: 
         histogram_bins: 60,
         histogram_max_speed: 6.0,
         histogram_from_collisions: 0,
+        shear_rate: 0.0,
     }
 }
 

@@ -24,9 +24,9 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
 /// The kind of the DSMC checkpoints in the [`crate::checkpoint`] container.
-/// The engine kind in the container: "dsmc-2" since the running moment sums joined the state
-/// (a "dsmc" checkpoint of an earlier version is refused by name, never misread).
-pub(super) const KIND: &str = "dsmc-2";
+/// The engine kind in the container: "dsmc-3" since the shear state joined it ("dsmc-2" added
+/// the running moment sums; a checkpoint of an earlier kind is refused by name, never misread).
+pub(super) const KIND: &str = "dsmc-3";
 
 /// The changing part of one species' majorant.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -80,6 +80,7 @@ pub(super) struct DsmcState {
     hemisphere: HemispherePoints,
     rng: Xoshiro256PlusPlus,
     diffusion: Option<crate::diffusion::Diffusion>,
+    shear: Option<super::shear::Shear>,
 }
 
 impl DsmcState {
@@ -144,6 +145,7 @@ impl<const D: usize> DsmcEngine<D> {
             hemisphere: self.hemisphere.clone(),
             rng: self.rng.clone(),
             diffusion: self.diffusion.as_deref().cloned(),
+            shear: self.shear.clone(),
         }
     }
 
@@ -177,7 +179,7 @@ impl<const D: usize> DsmcEngine<D> {
         if state.collisions_at_take > state.total_collisions {
             return Err(invalid("collisions at the last take of samples".into()));
         }
-        if !state.samples.has_shape(s) {
+        if !state.samples.has_shape(s, D, config.shear_rate > 0.0) {
             return Err(invalid("sample arrays".into()));
         }
         let h = &state.histograms;
@@ -203,6 +205,12 @@ impl<const D: usize> DsmcEngine<D> {
             diffusion.check(n)?;
         }
         engine.diffusion = state.diffusion.map(Box::new);
+        match (&state.shear, config.shear_rate > 0.0) {
+            (None, false) => {}
+            (Some(shear), true) if shear.is_consistent(config.shear_rate) && engine.diffusion.is_none() => {}
+            _ => return Err(invalid("shear state".into())),
+        }
+        engine.shear = state.shear;
 
         // Majorants and tail lists, with the invariants the loop relies on.
         if state.majorants.len() != s {
@@ -250,6 +258,9 @@ impl<const D: usize> DsmcEngine<D> {
             &mut engine.rate,
             &mut engine.inverse_rate,
         );
+        if let Some(shear) = &engine.shear {
+            shear.scale_rate(&mut engine.rate, &mut engine.inverse_rate);
+        }
 
         // The batches: the one being performed (tested, never "drawn"), the one drawn ahead
         // (never started).

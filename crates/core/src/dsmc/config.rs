@@ -26,6 +26,10 @@ pub struct DsmcConfig {
     pub histogram_max_speed: f64,
     /// Samples taken once this many collisions are done contribute to the histograms.
     pub histogram_from_collisions: u64,
+    /// Uniform shear flow `u_x = a y` at this rate `a ≥ 0` (1/time), simulated in the
+    /// Lagrangian frame on the peculiar velocities (see [`super::shear`]); 0 (the default):
+    /// no shear, the unsheared run bit for bit. Boltzmann limit `φ = 0` only.
+    pub shear_rate: f64,
 }
 
 impl DsmcConfig {
@@ -47,6 +51,7 @@ impl DsmcConfig {
             histogram_bins: Self::DEFAULT_HISTOGRAM_BINS,
             histogram_max_speed: Self::DEFAULT_HISTOGRAM_MAX_SPEED,
             histogram_from_collisions: Self::DEFAULT_HISTOGRAM_FROM_COLLISIONS,
+            shear_rate: 0.0,
         }
     }
 
@@ -88,6 +93,16 @@ impl DsmcConfig {
         }
         if !(self.histogram_max_speed.is_finite() && self.histogram_max_speed > 0.0) {
             return err(format!("histogram_max_speed: must be finite and > 0, got {}", self.histogram_max_speed));
+        }
+        if !(self.shear_rate.is_finite() && self.shear_rate >= 0.0) {
+            return err(format!("shear_rate: must be finite and >= 0 (0 = unsheared), got {}", self.shear_rate));
+        }
+        if self.shear_rate > 0.0 && mixture.phi > 0.0 {
+            return err(format!(
+                "shear_rate: uniform shear in DSMC is built for the Boltzmann limit phi = 0 only (the Enskog \
+                 shift across the contact at phi > 0 is not implemented), got phi = {}",
+                mixture.phi
+            ));
         }
         Ok(counts)
     }

@@ -15,6 +15,11 @@ impl<const D: usize> DsmcEngine<D> {
     /// Switches the measurement on from now (displacements start at zero), replacing any
     /// earlier one; the correlator's interval is `config.every` sampling intervals.
     pub fn enable_diffusion(&mut self, config: DiffusionConfig) -> Result<()> {
+        if self.shear.is_some() {
+            return Err(crate::Error::Invalid(
+                "diffusion: not measured in a sheared run (shear_rate > 0: the tagged particles' velocities are peculiar ones)".into(),
+            ));
+        }
         let mut species = vec![0u32; self.velocities.len()];
         for i in 0..self.species() {
             for key in self.range(i) {

@@ -9,6 +9,7 @@ use super::majorant::{excess_candidate, update_tail, SpeciesMajorant, REFRESH_CO
 use super::random::{collision_normal, normal_about, HemispherePoints};
 use super::sampling::{BinOfSquare, HistogramCounts, RunningMoments, Samples};
 use super::selection::{set_kinds, Column, Kind};
+use super::shear::{stream, Shear};
 use super::{difference, squared};
 use crate::collision::PairRule;
 use crate::diffusion::Diffusion;
@@ -72,6 +73,8 @@ pub struct DsmcEngine<const D: usize> {
     pub(super) rng: Xoshiro256PlusPlus,
     /// The self-diffusion measurement of tagged particles, when switched on ([`super::diffusion`]).
     pub(super) diffusion: Option<Box<Diffusion>>,
+    /// Uniform shear flow ([`super::shear`]): `None` when unsheared (`shear_rate = 0`).
+    pub(super) shear: Option<Shear>,
 }
 
 impl<const D: usize> DsmcEngine<D> {
@@ -87,6 +90,15 @@ impl<const D: usize> DsmcEngine<D> {
     /// Recomputes the majorant from the particles (caps, tail lists, excess sums and bounds,
     /// candidate weights and `R̂`) and schedules the next periodic refresh.
     pub(super) fn refresh(&mut self) {
+        self.refresh_at(self.time);
+    }
+
+    /// [`Self::refresh`], a sheared run's velocities first streamed to the reference time
+    /// `at ≥ self.time` ([`Shear::rebase`]; `at` is unused without shear).
+    pub(super) fn refresh_at(&mut self, at: f64) {
+        if let Some(shear) = self.shear.as_mut() {
+            shear.rebase(&mut self.velocities, at);
+        }
         for m in self.majorants.iter_mut() {
             m.reset(&self.velocities, &mut self.tail_position, &mut self.class_counts);
         }
@@ -101,6 +113,9 @@ impl<const D: usize> DsmcEngine<D> {
             &mut self.rate,
             &mut self.inverse_rate,
         );
+        if let Some(shear) = self.shear.as_mut() {
+            shear.bound_rate(self.time, &mut self.rate, &mut self.inverse_rate);
+        }
         self.next_refresh = self.total_collisions + REFRESH_COLLISIONS_PER_PARTICLE * self.velocities.len() as u64 / 2;
         // The caps and weights changed: candidates drawn before are void.
         self.batch.discard();
@@ -155,7 +170,14 @@ impl<const D: usize> DsmcEngine<D> {
                 self.refresh();
                 continue;
             }
-            self.events(until, self.next_sample_time, time_limit);
+            match &self.shear {
+                None => self.events::<false>(until, self.next_sample_time, time_limit),
+                Some(shear) if event_time >= shear.next_rebase_time => self.refresh(),
+                Some(shear) => {
+                    let stop = self.next_sample_time.min(shear.next_rebase_time);
+                    self.events::<true>(until, stop, time_limit)
+                }
+            }
         }
     }
 
@@ -171,8 +193,14 @@ impl<const D: usize> DsmcEngine<D> {
     /// only on its own two velocities and on quantities frozen for the batch), but the
     /// random draws, memory loads and acceptance tests of a batch run without waiting for each
     /// other or for mispredicted branches.
-    pub(super) fn events(&mut self, collision_limit: u64, sample_time: f64, time_limit: f64) {
+    ///
+    /// `SHEARED` (a run with [`Shear`], compiled separately so that the unsheared loop is
+    /// untouched): the velocities are streamed to each candidate's time for its exact test and
+    /// its collision ([`super::shear`]), and `sample_time` is also the next rebase.
+    pub(super) fn events<const SHEARED: bool>(&mut self, collision_limit: u64, sample_time: f64, time_limit: f64) {
         let DsmcEngine {
+            masses,
+            shear,
             rules,
             velocities,
             tail_position,
@@ -212,6 +240,14 @@ impl<const D: usize> DsmcEngine<D> {
         let rng = &mut generator;
         let (mut now, mut r, mut inverse_r) = (*time, *rate, *inverse_rate);
         let (mut done, mut drawn, mut tried) = (*total_collisions, *candidates, *trials);
+        let masses = &masses[..];
+        // Unsheared: the identity (never read).
+        let (shear_rate, shear_reference, shear_bound) = match shear.as_ref() {
+            Some(shear) if SHEARED => (shear.rate, shear.reference_time, shear.bound),
+            _ => (0.0, 0.0, 1.0),
+        };
+        // Summed on from the stored total, so that cutting a run into calls never changes it.
+        let mut collisional_energy = shear.as_ref().map_or(0.0, |shear| shear.collisional_energy);
 
         // The first candidate of the batch whose time is at or past the stop.
         let stop_of = |batch: &Batch| {
@@ -283,15 +319,30 @@ impl<const D: usize> DsmcEngine<D> {
             let (cap2_i, cap2_j) = (mi.cap2, mj.cap2);
             // The batch's test accepted the candidate with the bound C_i + C_j from the
             // current velocities; that is its exact bound unless a particle is in a tail.
-            if careful || old_a2 > cap2_i || old_b2 > cap2_j {
-                let bound = mi.cap + mj.cap + mi.excess_of(old_a2) + mj.excess_of(old_b2);
+            // Sheared: the exact test is always needed, on the streamed g with λ M_ab.
+            let strain = if SHEARED { shear_rate * (now - shear_reference) } else { 0.0 };
+            if SHEARED || careful || old_a2 > cap2_i || old_b2 > cap2_j {
+                let mut bound = mi.cap + mj.cap + mi.excess_of(old_a2) + mj.excess_of(old_b2);
+                let mut g = difference(&v1, &v2);
+                if SHEARED {
+                    bound *= shear_bound;
+                    stream(&mut g, strain);
+                }
                 let threshold = batch.fraction[k] * bound;
                 // Thinning: accept with (E_i/Ê_i for excess candidates) × |g|/M_ab, in
                 // squares (a = b gives g = 0: rejected).
-                if threshold * threshold >= squared(&difference(&v1, &v2)) * thinning * thinning {
+                if threshold * threshold >= squared(&g) * thinning * thinning {
                     continue;
                 }
             }
+            // Sheared: the collision happens to the velocities at its time.
+            let energy_before = if SHEARED {
+                stream(&mut v1, strain);
+                stream(&mut v2, strain);
+                0.5 * (masses[i] * squared(&v1) + masses[j] * squared(&v2))
+            } else {
+                0.0
+            };
 
             // A collision, with ŝ of density (ŝ·ĝ)Θ(ŝ·ĝ)/B_1.
             let g = difference(&v1, &v2);
@@ -305,6 +356,12 @@ impl<const D: usize> DsmcEngine<D> {
                 rule.collide_with_normal_g(&mut v1, &mut v2, &s_hat, point[2] * g_norm);
             } else {
                 rule.collide(&mut v1, &mut v2, &collision_normal(&g, g_norm, rng));
+            }
+            if SHEARED {
+                collisional_energy += 0.5 * (masses[i] * squared(&v1) + masses[j] * squared(&v2)) - energy_before;
+                // Stored streamed back to the reference time.
+                stream(&mut v1, -strain);
+                stream(&mut v2, -strain);
             }
             if let Some(diffusion) = diffusion.as_deref_mut() {
                 // Tagged particles are the first of each species (known without a memory load).
@@ -341,6 +398,9 @@ impl<const D: usize> DsmcEngine<D> {
             if raised {
                 // New weights: the candidates drawn with the old ones are void.
                 set_kinds(kinds, columns, kind_weights, majorants, kappa, &mut r, &mut inverse_r);
+                if let (true, Some(shear)) = (SHEARED, shear.as_ref()) {
+                    shear.scale_rate(&mut r, &mut inverse_r);
+                }
                 batch.discard();
                 ahead.discard();
                 stop = 0;
@@ -352,12 +412,16 @@ impl<const D: usize> DsmcEngine<D> {
         (*time, *rate, *inverse_rate) = (now, r, inverse_r);
         (*total_collisions, *candidates, *trials) = (done, drawn, tried);
         *engine_rng = generator;
+        if let (true, Some(shear)) = (SHEARED, shear.as_mut()) {
+            shear.collisional_energy = collisional_energy;
+        }
     }
 
     pub(super) fn total_momentum(&self) -> Vec<f64> {
         let mut momentum = vec![0.0; D];
+        let velocities = self.peculiar_velocities();
         for i in 0..self.species() {
-            for v in &self.velocities[self.range(i)] {
+            for v in &velocities[self.range(i)] {
                 for k in 0..D {
                     momentum[k] += self.masses[i] * v[k];
                 }

@@ -179,6 +179,10 @@ impl<const D: usize> DsmcEngine<D> {
             hemisphere: HemispherePoints::default(),
             rng,
             diffusion: None,
+            shear: (config.shear_rate > 0.0).then(|| {
+                let interval = config.sample_every_collisions.is_none().then_some(config.sample_interval);
+                super::shear::Shear::new(config.shear_rate, interval)
+            }),
         }
     }
 }

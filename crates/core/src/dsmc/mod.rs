@@ -126,10 +126,12 @@ mod majorant;
 pub mod random;
 mod sampling;
 mod selection;
+mod shear;
 
 pub use config::{DsmcConfig, Stop, DEFAULT_HISTOGRAM_FROM_FRACTION, DEFAULT_SAMPLE_INTERVAL_MEAN_FREE_TIMES};
 pub use engine::DsmcEngine;
 pub use sampling::{Samples, SpeedHistograms};
+pub use shear::MAX_STRAIN_BETWEEN_REBASES;
 
 /// `B_1 = ∫dŝ (ŝ·ĝ)Θ(ŝ·ĝ) = π^{(d−1)/2}/Γ((d+1)/2)`: 2 for d = 2, π for d = 3.
 pub fn b1(dim: usize) -> f64 {
@@ -192,7 +194,7 @@ impl Dsmc {
     }
 
     /// The complete state with the caller's `metadata` (opaque here), as one
-    /// [`crate::checkpoint`] container of kind "dsmc-2" (the running moment sums joined the state; "dsmc" was the earlier format).
+    /// [`crate::checkpoint`] container of kind "dsmc-3" (the shear state joined it; "dsmc-2" and "dsmc" were earlier formats).
     pub fn checkpoint(&self, metadata: &str) -> Vec<u8> {
         both!(self, e => crate::checkpoint::save(checkpoint::KIND, metadata, &e.state()))
     }
@@ -283,14 +285,25 @@ impl Dsmc {
         both!(self, e => e.candidates)
     }
 
+    /// The shear rate `a` (0: unsheared).
+    pub fn shear_rate(&self) -> f64 {
+        both!(self, e => e.config.shear_rate)
+    }
+
+    /// Sheared runs: the energy the collisions changed so far, `Σ ΔE` ([`shear`]); 0 unsheared.
+    pub fn collisional_energy(&self) -> f64 {
+        both!(self, e => e.shear.as_ref().map_or(0.0, |shear| shear.collisional_energy))
+    }
+
     /// The density `n` the rates use ([`collision_density`]).
     pub fn density(&self) -> f64 {
         both!(self, e => e.density)
     }
 
-    /// Velocities, flat (N·d), particles grouped by species in order.
+    /// Velocities, flat (N·d), particles grouped by species in order (sheared runs: the
+    /// peculiar velocities at the time of the last event).
     pub fn velocities_flat(&self) -> Vec<f64> {
-        both!(self, e => e.velocities.iter().flatten().copied().collect())
+        both!(self, e => e.peculiar_velocities().into_iter().flatten().collect())
     }
 
     /// The species of each particle, in the order of [`Dsmc::velocities_flat`].

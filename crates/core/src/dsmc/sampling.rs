@@ -17,6 +17,12 @@ pub struct Samples {
     pub kurtosis: Vec<f64>,
     /// Cumulative collisions per species pair, shape (n, s, s), upper triangle (i ≤ j) filled.
     pub collisions: Vec<u64>,
+    /// Sheared runs only (else empty): the kinetic pressure tensor `(n/N) Σ m V_α V_β` of the
+    /// peculiar velocities, shape (n, d, d) ([`super::shear`]).
+    pub kinetic_pressure: Vec<f64>,
+    /// Sheared runs only (else empty): the cumulative energy changed by the collisions
+    /// `E_c = Σ ΔE`, shape (n,).
+    pub collisional_energy: Vec<f64>,
 }
 
 impl Samples {
@@ -29,9 +35,14 @@ impl Samples {
     }
 
     /// Whether the arrays have the shapes of `len()` samples of `s` species.
-    pub(super) fn has_shape(&self, s: usize) -> bool {
+    pub(super) fn has_shape(&self, s: usize, d: usize, sheared: bool) -> bool {
         let n = self.time.len();
-        self.partial_temperatures.len() == n * s && self.kurtosis.len() == n * s && self.collisions.len() == n * s * s
+        let shear_rows = if sheared { n } else { 0 };
+        self.partial_temperatures.len() == n * s
+            && self.kurtosis.len() == n * s
+            && self.collisions.len() == n * s * s
+            && self.kinetic_pressure.len() == shear_rows * d * d
+            && self.collisional_energy.len() == shear_rows
     }
 }
 
@@ -169,8 +180,9 @@ fn count_bins<const D: usize>(particles: &[[f64; D]], scratch: &mut [u32], strid
 impl<const D: usize> DsmcEngine<D> {
     pub(super) fn moments(&self) -> SpeciesMoments {
         let mut moments = SpeciesMoments::new(self.species());
+        let velocities = self.peculiar_velocities();
         for i in 0..self.species() {
-            for v in &self.velocities[self.range(i)] {
+            for v in &velocities[self.range(i)] {
                 moments.add(i, squared(v));
             }
         }
@@ -191,6 +203,15 @@ impl<const D: usize> DsmcEngine<D> {
     /// collision schedule, `sample_every_collisions`: now).
     pub(super) fn sample(&mut self) {
         let sample_time = if self.config.sample_every_collisions.is_some() { self.time } else { self.next_sample_time };
+        if self.shear.is_some() {
+            // The peculiar velocities at the sample's time (and the running moments of them).
+            self.refresh_at(sample_time);
+            let counts: Vec<usize> = self.majorants.iter().map(|m| m.count).collect();
+            let tensor = super::shear::kinetic_pressure(&self.velocities, &counts, &self.masses, self.density);
+            self.samples.kinetic_pressure.extend_from_slice(&tensor);
+            let energy = self.shear.as_ref().map_or(0.0, |shear| shear.collisional_energy);
+            self.samples.collisional_energy.push(energy);
+        }
         let moments = self.running_moments();
         let temperatures = moments.partial_temperatures(&self.masses, D);
         self.samples.time.push(sample_time);
