@@ -52,7 +52,13 @@ class Dsmc:
         histogram_bins: Optional[int] = None,
         histogram_max_speed: Optional[float] = None,
         histogram_from_collisions: Optional[int] = None,
+        sample_every_collisions: Optional[int] = None,
+        shear_rate: float = 0.0,
     ) -> None: ...
+    def shear_samples(self) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """Sheared runs: (kinetic pressure tensor (n, d, d), cumulative collisional energy change (n,))."""
+    @property
+    def collisional_energy(self) -> float: ...
     def checkpoint(self, metadata: str) -> bytes:
         """The complete state, with `metadata`, as one deltamix checkpoint."""
     @staticmethod

@@ -44,7 +44,7 @@ impl PyDsmc {
     #[new]
     #[pyo3(signature = (dim, masses, diameters, fractions, phi, alpha, delta, chi, particles, seed,
                         initial_temperatures, sample_interval, histogram_bins=None, histogram_max_speed=None,
-                        histogram_from_collisions=None, sample_every_collisions=None))]
+                        histogram_from_collisions=None, sample_every_collisions=None, shear_rate=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         dim: usize,
@@ -63,6 +63,7 @@ impl PyDsmc {
         histogram_max_speed: Option<f64>,
         histogram_from_collisions: Option<u64>,
         sample_every_collisions: Option<u64>,
+        shear_rate: f64,
     ) -> PyResult<Self> {
         let mixture = Mixture::new(dim, masses, diameters, fractions, phi, alpha, delta, chi)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
@@ -71,6 +72,7 @@ impl PyDsmc {
         config.histogram_max_speed = histogram_max_speed.unwrap_or(config.histogram_max_speed);
         config.histogram_from_collisions = histogram_from_collisions.unwrap_or(config.histogram_from_collisions);
         config.sample_every_collisions = sample_every_collisions.or(config.sample_every_collisions);
+        config.shear_rate = shear_rate;
         let inner = Dsmc::new(&mixture, &config).map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(PyDsmc { inner })
     }
@@ -164,6 +166,7 @@ impl PyDsmc {
         d.set_item("histogram_bins", c.histogram_bins)?;
         d.set_item("histogram_max_speed", c.histogram_max_speed)?;
         d.set_item("histogram_from_collisions", c.histogram_from_collisions)?;
+        d.set_item("shear_rate", c.shear_rate)?;
         Ok(d)
     }
 
@@ -222,6 +225,26 @@ impl PyDsmc {
     /// as `take_samples()` gives them, leaving them in the engine.
     fn samples<'py>(&self, py: Python<'py>) -> PyResult<SampleArrays<'py>> {
         samples_arrays(py, self.inner.species(), self.inner.samples().clone())
+    }
+
+    /// Sheared runs: the samples' kinetic pressure tensors `(n/N) Σ m V_α V_β` (n, d, d) and
+    /// the cumulative energy the collisions changed, `E_c` (n,), of the samples `samples()`
+    /// gives (both empty when unsheared).
+    #[allow(clippy::type_complexity)]
+    fn shear_samples<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyArray3<f64>>, Bound<'py, PyArray1<f64>>)> {
+        let samples = self.inner.samples();
+        let d = self.inner.dim();
+        let n = samples.collisional_energy.len();
+        Ok((
+            Array3::from_shape_vec((n, d, d), samples.kinetic_pressure.clone()).map_err(shape_error)?.into_pyarray(py),
+            Array1::from_vec(samples.collisional_energy.clone()).into_pyarray(py),
+        ))
+    }
+
+    /// Sheared runs: the energy the collisions changed so far, `E_c = Σ ΔE` (0 unsheared).
+    #[getter]
+    fn collisional_energy(&self) -> f64 {
+        self.inner.collisional_energy()
     }
 
     /// Hands over the samples recorded since the last call: `(time (n,), partial_temperatures

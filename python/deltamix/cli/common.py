@@ -86,6 +86,20 @@ def positive_float():
     return parse
 
 
+def non_negative_float():
+    """argparse type: a finite number >= 0."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be finite and >= 0, got {text!r}") from None
+        if not (math.isfinite(value) and value >= 0):
+            raise argparse.ArgumentTypeError(f"must be finite and >= 0, got {text!r}")
+        return value
+
+    return parse
+
+
 def writable_output(option: str, path) -> None:
     """UsageError naming ``option`` unless the file ``path`` (None: no file) can be written:
     checked before the run starts, so that a read-only or missing directory never costs a run."""
@@ -113,6 +127,9 @@ _OPTIONS = {"collisions_per_particle": "--collisions-per-particle", "particles":
             "seed": "--seed", "resume": "--resume", "checkpoint": "--checkpoint", "snapshots": "--snapshots",
             "snapshot_every": "--snapshot-every", "gij": "--gij", "checkpoint_every": "--checkpoint-every",
             "melt_collisions_per_particle": "--melt-collisions-per-particle", "vacf": "--vacf", "msd": "--msd"}
+
+
+_OPTIONS["shear_rate"] = "--shear-rate"
 
 
 def _as_option(message: str) -> str:
@@ -151,6 +168,34 @@ def add_diffusion_arguments(parser: argparse.ArgumentParser, *, msd: bool) -> No
     parser.add_argument("--vacf", metavar="FILE.csv",
                         help="measure self-diffusion; write the velocity autocorrelation and its running Green-Kubo "
                              "integral per species (docs/diffusion.md)")
+
+
+def add_shear_argument(parser: argparse.ArgumentParser) -> None:
+    """``--shear-rate A``: uniform shear flow ``u_x = a y`` at the rate A (finite, >= 0; default
+    none: unsheared; a resumed run keeps its checkpoint's)."""
+    parser.add_argument("--shear-rate", type=non_negative_float(), default=None, metavar="A",
+                        help="uniform shear flow u_x = A y at the rate A (system units, 1/time; finite, >= 0; "
+                             "default 0: unsheared; a resumed run keeps the checkpoint's)")
+
+
+def shear_lines(result: "SimulationResult") -> "list[str]":
+    """The table's lines of a sheared run (none for an unsheared one)."""
+    if result.shear_rate is None:
+        return []
+    fields = result.averages()
+    if fields.get("eta") is None:
+        return []
+    tensor, errors = fields["pressure_tensor"], fields["pressure_tensor_err"]
+    d = len(tensor)
+    lines = [f"  shear     : a = {result.shear_rate:g}, a* = a/ν = {fields['a_star']:.6g} (peculiar velocities)",
+             f"  eta       = {fields['eta']:.6g} ± {fields['eta_err']:.2g}  (eta* = {fields['eta_star']:.6g} "
+             f"± {fields['eta_star_err']:.2g})",
+             f"  N1, N2    = {fields['normal_stress_1']:.6g} ± {fields['normal_stress_1_err']:.2g}, "
+             f"{fields['normal_stress_2']:.6g} ± {fields['normal_stress_2_err']:.2g}  ((P_xx−P_yy)/p, (P_yy−P_zz)/p)",
+             "  pressure tensor (kinetic + collisional, units of nT):"]
+    for a in range(d):
+        lines.append("    " + "   ".join(f"{tensor[a][b]:+.5g} ± {errors[a][b]:.1g}" for b in range(d)))
+    return lines
 
 
 def check_output_file(option: str, path, suffix: str, what: str) -> None:

@@ -1,5 +1,5 @@
 """``deltamix dsmc SYSTEM.toml --particles N --collisions-per-particle C [--seed S] [--json]
-[--checkpoint FILE] [--resume FILE] [--vacf FILE.csv]``:
+[--checkpoint FILE] [--resume FILE] [--vacf FILE.csv] [--shear-rate A]``:
 a DSMC run of the homogeneous Enskog equation (:mod:`deltamix.engines.dsmc`), its steady
 averages as a table or one JSON object."""
 
@@ -12,7 +12,8 @@ import numpy as np
 
 from .. import __version__
 from .common import (
-    add_diffusion_arguments, add_run_arguments, check_output_file, diffusion_lines, run_inputs, run_simulation, state_lines,
+    add_diffusion_arguments, add_run_arguments, add_shear_argument, check_output_file, diffusion_lines, run_inputs,
+    run_simulation, shear_lines, state_lines,
 )
 
 if TYPE_CHECKING:
@@ -25,6 +26,7 @@ def add_command(commands) -> None:
     parser = commands.add_parser("dsmc", help="DSMC of the homogeneous Enskog equation (steady T*, γ_i, κ_i)")
     add_run_arguments(parser)
     add_diffusion_arguments(parser, msd=False)
+    add_shear_argument(parser)
     parser.set_defaults(handler=command_dsmc)
 
 
@@ -49,6 +51,7 @@ def _table(result: SimulationResult) -> str:
     for i in range(system.species):
         lines.append(f"  {i + 1:7d}   {result.gamma[i]:.6f} ± {result.gamma_err[i]:.1e}   "
                      f"{result.kurtosis[i]:+.5f} ± {result.kurtosis_err[i]:.1e}")
+    lines += shear_lines(result)
     lines += diffusion_lines(result)
     if "vacf_file" in result.extra:
         lines.append(f"  vacf file: {result.extra['vacf_file']}")
@@ -69,7 +72,7 @@ def command_dsmc(args) -> int:
         args,
         lambda: run(system, particles, args.collisions_per_particle, seed=args.seed,
                     progress=sys.stderr.isatty(), checkpoint=args.checkpoint, checkpoint_every=args.checkpoint_every,
-                    resume=args.resume, vacf=args.vacf),
+                    resume=args.resume, vacf=args.vacf, shear_rate=args.shear_rate),
         _table,
         interruption,
     )

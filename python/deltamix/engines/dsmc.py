@@ -59,6 +59,7 @@ from .interrupt import check_checkpoint_every, periodic_checkpoints
 from .limits import check_memory, check_series_memory, cooled_to_floor, cooling_floor_note, planned_collisions
 from .progress import CollisionProgress
 from .results import SimulationResult, TimeSeries
+from .shear import COLLISIONAL_ENERGY_SERIES, KINETIC_PRESSURE_SERIES, check_shear_rate
 from .simulation import EngineSimulation, check_diffusion_request, diffusion_state_exists, read_only
 
 __all__ = [
@@ -69,6 +70,8 @@ __all__ = [
     "velocity_distribution",
     "default_initial_temperatures",
     "mean_collision_frequency",
+    "default_sheared_initial_temperatures",
+    "shear_result",
 ]
 
 #: The engine's defaults, read from Rust (``deltamix._core.dsmc_defaults()``): the speed
@@ -89,6 +92,16 @@ def default_initial_temperatures(system: System) -> np.ndarray:
         except theory.NoSteadyStateError:
             pass
     return np.full(system.species, unit if unit > 0 else 1.0)
+
+
+def default_sheared_initial_temperatures(system: System, shear_rate: float) -> np.ndarray:
+    """The default initial ``T_i`` of a run sheared at ``shear_rate`` > 0 (system units), shape
+    (s,): the Grad-level uniform shear flow's (:func:`deltamix.theory.uniform_shear_flow`) where
+    the theory has one, else :func:`default_initial_temperatures`."""
+    try:
+        return np.asarray(theory.uniform_shear_flow(system, shear_rate).temperatures, dtype=float)
+    except (theory.NoSteadyStateError, ValueError):
+        return default_initial_temperatures(system)
 
 
 def mean_collision_frequency(system: System, partial_temperatures: Sequence[float]) -> float:
@@ -169,10 +182,15 @@ class Simulation(EngineSimulation):
         histogram_bins: Optional[int] = None,
         histogram_max_speed: Optional[float] = None,
         sample_every_collisions: Optional[int] = None,
+        shear_rate: float = 0.0,
     ):
         if not isinstance(system, System):
             raise ValueError(f"system: must be a deltamix.System, got {type(system).__name__}")
         particles = _check_count("particles", particles, 2)
+        shear_rate = check_shear_rate(shear_rate)
+        if shear_rate > 0 and system.phi > 0:
+            raise ValueError(f"shear_rate: DSMC shears the Boltzmann limit phi = 0 only (the Enskog shift across the "
+                             f"contact at phi > 0 is not implemented), got phi = {system.phi:g}")
         plan: dict = {}
         if collisions_per_particle is not None:
             collisions_per_particle = _check_positive("collisions_per_particle", collisions_per_particle)
@@ -192,7 +210,8 @@ class Simulation(EngineSimulation):
         if seed >= 2**64:
             raise ValueError(f"seed: must be < 2**64, got {seed}")
         if initial_temperatures is None:
-            temperatures = default_initial_temperatures(system)
+            temperatures = default_sheared_initial_temperatures(system, shear_rate) if shear_rate > 0 \
+                else default_initial_temperatures(system)
         else:
             temperatures = np.asarray(initial_temperatures, dtype=float)
             if temperatures.shape != (system.species,) or not np.all(np.isfinite(temperatures)) or np.any(temperatures <= 0):
@@ -200,7 +219,8 @@ class Simulation(EngineSimulation):
         if sample_every_collisions is not None:
             sample_every_collisions = _check_count("sample_every_collisions", sample_every_collisions, 1)
         if sample_interval is None:
-            if sample_every_collisions is None and system.delta_scale == 0 and bool(np.any(system.alpha < 1)):
+            if sample_every_collisions is None and system.delta_scale == 0 and bool(np.any(system.alpha < 1)) \
+                    and shear_rate == 0:
                 # The homogeneous cooling state: its collision rate falls without bound, so the
                 # samples follow the collisions (as many per collision as in a steady run).
                 sample_every_collisions = max(1, round(DEFAULTS["sample_interval_mean_free_times"] * particles / 2))
@@ -213,7 +233,7 @@ class Simulation(EngineSimulation):
         engine = _Engine(
             core["dim"], core["masses"], core["diameters"], core["fractions"], core["phi"], core["alpha"],
             core["delta"], core["chi"], particles, seed, [float(t) for t in temperatures], sample_interval,
-            histogram_bins, histogram_max_speed, histogram_from_collisions, sample_every_collisions,
+            histogram_bins, histogram_max_speed, histogram_from_collisions, sample_every_collisions, shear_rate,
         )
         self._setup(engine, system, wall_seconds=0.0, interrupted=False, stop=None, plan=plan)
 
@@ -291,8 +311,16 @@ class Simulation(EngineSimulation):
     def series(self) -> TimeSeries:
         """The samples taken so far: T_i, κ_i and cumulative collisions per pair at each time."""
         time, temperatures, kurtosis, collisions = self._engine.samples()
+        extra = {}
+        if self.shear_rate > 0:
+            extra[KINETIC_PRESSURE_SERIES], extra[COLLISIONAL_ENERGY_SERIES] = self._engine.shear_samples()
         return TimeSeries(time=time, partial_temperatures=temperatures, kurtosis=kurtosis,
-                          collisions=collisions.astype(np.int64))
+                          collisions=collisions.astype(np.int64), extra=extra)
+
+    @property
+    def shear_rate(self) -> float:
+        """The shear rate ``a`` (0: unsheared)."""
+        return float(self._engine.config()["shear_rate"])
 
     # -- checkpoints ------------------------------------------------------------------------------
 
@@ -355,6 +383,8 @@ class Simulation(EngineSimulation):
                 "samples": int(histogram_samples),
             },
         }
+        if self.shear_rate > 0:
+            extra["shear_rate"] = self.shear_rate
         result = SimulationResult(
             system=self.system, method="dsmc", parameters=parameters, seed=self.seed, version=__version__,
             series=self.series(), collisions=collisions, wall_seconds=self.wall_seconds,
@@ -381,6 +411,7 @@ def run(
     vacf: Optional[Union[str, Path]] = None,
     msd: Optional[Union[str, Path]] = None,
     tracers_per_species: Optional[int] = None,
+    shear_rate: Optional[float] = None,
 ) -> SimulationResult:
     """Runs a DSMC simulation and returns its :class:`~deltamix.engines.results.SimulationResult`
     (a :class:`Simulation` run in one call).
@@ -421,6 +452,11 @@ def run(
         How many particles of each species the diffusion measurement tags (≥ 1; a species with
         fewer is tagged whole; default ``max(TRACERS_MIN, N // TRACERS_DIVISOR)``). Needs
         ``vacf`` or ``msd``.
+    shear_rate : float, optional
+        Uniform shear flow ``u_x = a y`` at the rate ``a ≥ 0`` (system units, 1/time; default 0:
+        unsheared), the Boltzmann limit φ = 0 only; see docs/dsmc.md § Uniform shear flow. The
+        result then has the pressure tensor, ``eta``, the normal-stress differences and ``a_star``
+        with errors (:mod:`deltamix.engines.shear`). A resumed run keeps its checkpoint's.
     resume : path, optional
         Continue the run of this checkpoint instead of starting anew, for ``round(C N/2)``
         more collisions, as MD does. The system and N are the checkpoint's (``system`` and
@@ -455,6 +491,9 @@ def run(
     check_checkpoint_every(checkpoint_every, checkpoint)
     if resume is not None:
         simulation = Simulation.resumed(resume, system, particles, seed)
+        if shear_rate is not None and check_shear_rate(shear_rate) != simulation.shear_rate:
+            raise ValueError(f"shear_rate: the checkpoint {resume} is sheared at {simulation.shear_rate:g}; got "
+                             f"{shear_rate:g}: leave it out (or give the checkpoint's)")
         particles = simulation.particles
         total = simulation.collisions + planned_collisions(collisions_per_particle, particles)
         if simulation.plan.get("collisions") != total:
@@ -467,7 +506,7 @@ def run(
         total = planned_collisions(collisions_per_particle, particles)
         simulation = Simulation(system, particles, seed=0 if seed is None else seed, initial_temperatures=initial_temperatures,
                                 sample_interval=sample_interval, collisions_per_particle=collisions_per_particle,
-                                histogram_from=histogram_from)
+                                histogram_from=histogram_from, shear_rate=0.0 if shear_rate is None else shear_rate)
 
     check_series_memory(collisions_per_particle, 1.0 / DEFAULTS["sample_interval_mean_free_times"], simulation.system.species)
     if tracers_per_species is not None and vacf is None and msd is None:
@@ -476,7 +515,8 @@ def run(
     if (vacf is not None or msd is not None) and simulation.diffusion() is None:
         simulation.enable_diffusion(tracers_per_species=tracers_per_species)
     bar = CollisionProgress("dsmc", sys.stderr, enabled=True) if progress else None
-    homogeneous_cooling = simulation.system.delta_scale == 0 and bool(np.any(simulation.system.alpha < 1))
+    homogeneous_cooling = simulation.system.delta_scale == 0 and bool(np.any(simulation.system.alpha < 1)) \
+        and simulation.shear_rate == 0
     stopped_early = None
     step = max(total // 200, 1) if bar or homogeneous_cooling else total
     session_start = simulation.collisions

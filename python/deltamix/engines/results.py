@@ -16,6 +16,7 @@ from typing import Any, Dict, Optional
 import numpy as np
 
 from ..system import System
+from . import shear as _shear
 from .statistics import (SteadyStateEstimate, TemperatureTrend, detect_steady_state, haff_fit,
                          steady_state_average, temperature_trend)
 
@@ -25,6 +26,9 @@ from .statistics import (SteadyStateEstimate, TemperatureTrend, detect_steady_st
 CONSERVED_TEMPERATURE_SPREAD = 1e-9
 
 __all__ = ["SimulationResult", "TimeSeries"]
+
+#: Series that are running totals, not samples of a state: never averaged.
+_CUMULATIVE_SERIES = frozenset({_shear.COLLISIONAL_ENERGY_SERIES})
 
 
 @dataclass
@@ -133,7 +137,7 @@ class SimulationResult:
         cached = self.__dict__.get("_cached_trend")
         if cached is None or cached[0] != key:
             cached = (key, temperature_trend(self.series.time, self.total_temperature_series(),
-                                              driven=self.system.delta_scale > 0))
+                                              driven=self.system.delta_scale > 0 or self.shear_rate is not None))
             self.__dict__["_cached_trend"] = cached
         return cached[1]
 
@@ -150,12 +154,22 @@ class SimulationResult:
     def homogeneous_cooling(self) -> bool:
         """True for a mixture without any Δ_ij and with some α_ij < 1: the homogeneous cooling
         state, reported by :attr:`haff` (Haff's law and the cooling rate) instead of T*."""
-        return self.system.delta_scale == 0.0 and bool(np.any(self.system.alpha < 1.0))
+        return self.system.delta_scale == 0.0 and bool(np.any(self.system.alpha < 1.0)) and self.shear_rate is None
+
+    @property
+    def shear_rate(self) -> Optional[float]:
+        """The shear rate ``a`` of a sheared run (uniform shear flow, :mod:`.shear`), else None.
+        A sheared gas is driven by its viscous heating: it has a steady state even without Δ."""
+        return _shear.sheared(self.extra)
 
     @property
     def no_steady_state(self) -> Optional[str]:
         """Why the run reports no state (a gas heating, or cooling while driven), or None."""
         trend = self.trend
+        if self.shear_rate is not None and np.all(self.system.alpha == 1.0):
+            return (f"the temperature grows without bound: every α_ij is 1, so the viscous heating of the shear "
+                    f"(a = {self.shear_rate:g}) is never dissipated, and no steady state exists (T changed "
+                    f"×{trend.change:.3g} over the second half of the run)")
         if self.homogeneous_cooling or trend.status == "steady":
             return None
         where = (f"T changed ×{trend.change:.3g} between t = {trend.window[0]:.4g} and {trend.window[1]:.4g} "
@@ -266,8 +280,10 @@ class SimulationResult:
             for name in ("T_star", "temperatures", "gamma", "T_ratio", "kurtosis"):
                 out[name] = out[f"{name}_err"] = None
             for name, values in self.series.extra.items():
-                if np.asarray(values).ndim == 1:
+                if np.asarray(values).ndim == 1 and name not in _CUMULATIVE_SERIES:
                     out[name] = out[f"{name}_err"] = None
+            if self.shear_rate is not None:
+                out.update(_shear.no_shear_fields())
             return out
         if unit is None:
             out["T_star"] = out["T_star_err"] = None
@@ -291,10 +307,20 @@ class SimulationResult:
         out["kurtosis_err"] = [e.error for e in kurtosis]
         for name, values in self.series.extra.items():
             values = np.asarray(values, dtype=float)
-            if values.ndim == 1:
+            if values.ndim == 1 and name not in _CUMULATIVE_SERIES:
                 estimate = self._average(values)
                 out[name], out[f"{name}_err"] = estimate.mean, estimate.error
+        if self.shear_rate is not None:
+            out.update(self._shear_averages(self._average(total).mean))
         return out
+
+    def _shear_averages(self, temperature: float) -> dict:
+        """The sheared run's fields (:func:`.shear.shear_fields`) over the steady part."""
+        extra = self.series.extra
+        return _shear.shear_fields(
+            self.system, self.shear_rate, self.series.time, temperature, extra[_shear.KINETIC_PRESSURE_SERIES],
+            extra[_shear.COLLISIONAL_ENERGY_SERIES], self.start, float(self.extra["collision_density"]),
+            int(self.parameters["particles"]))
 
     def to_dict(self, *, include_series: bool = False) -> dict:
         data = {
@@ -355,10 +381,12 @@ class SimulationResult:
     def _average_keys(data: dict):
         base = ["T_star", "temperatures", "gamma", "T_ratio", "kurtosis"]
         series_names = [k for k in data.get("series", {}) if k not in
-                        ("time", "partial_temperatures", "kurtosis", "collisions")]
+                        ("time", "partial_temperatures", "kurtosis", "collisions") and k not in _CUMULATIVE_SERIES]
         for name in base + series_names:
             yield name
             yield f"{name}_err"
+        if data.get("shear_rate"):
+            yield from _shear.SHEAR_FIELDS
 
 
 def _finite_or_null(value):

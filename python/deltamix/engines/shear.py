@@ -1,0 +1,116 @@
+"""What a sheared run measures (issue 21, docs/dsmc.md § Uniform shear flow): the steady
+pressure tensor, the shear viscosity ``η = −P_xy/a``, the normal-stress differences and the
+reduced shear rate ``a* = a/ν``, each with its standard error from the block analysis of the
+steady part of the run (:func:`~deltamix.engines.statistics.steady_state_average`).
+
+The names are those of the sheared-run contract shared by the engines, and those of
+:meth:`deltamix.theory.shear_flow.UniformShearFlow.to_dict` where they overlap. Velocities are
+peculiar (``V = v − a y e_x``); the pressure tensor is in units of ``nT``, ``n`` the density
+the engine's rates use (1 in the Boltzmann limit φ = 0).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Optional
+
+import numpy as np
+
+from ..system import System
+from ..theory.transient import collision_frequency
+from ..theory.viscosity import reference_viscosity
+from .statistics import steady_state_average
+
+__all__ = ["SHEAR_FIELDS", "check_shear_rate", "shear_fields", "no_shear_fields", "KINETIC_PRESSURE_SERIES",
+           "COLLISIONAL_ENERGY_SERIES"]
+
+#: The series a sheared run adds to its :class:`~deltamix.engines.results.TimeSeries`: the
+#: kinetic pressure tensor at each sample, shape (n, d, d)...
+KINETIC_PRESSURE_SERIES = "pressure_tensor_kinetic"
+#: ... and the cumulative energy the collisions changed, ``E_c = Σ ΔE`` (Δ-injection minus the
+#: inelastic loss, system units of energy), shape (n,): a running total, never averaged.
+COLLISIONAL_ENERGY_SERIES = "collisional_energy"
+
+#: The keys :func:`shear_fields` gives (each None where the run has no state).
+SHEAR_FIELDS = (
+    "a_star", "pressure_tensor", "pressure_tensor_err", "pressure_tensor_kinetic", "pressure_tensor_collisional",
+    "eta", "eta_err", "eta_star", "eta_star_err", "normal_stress_1", "normal_stress_1_err",
+    "normal_stress_2", "normal_stress_2_err", "viscous_heating", "viscous_heating_err",
+    "collisional_power", "collisional_power_err",
+)
+
+
+def check_shear_rate(value) -> float:
+    """``shear_rate`` as a float: finite and ≥ 0 (0 = unsheared), else ValueError naming it."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(float(value)) or float(value) < 0:
+        raise ValueError(f"shear_rate: must be finite and >= 0 (0 = unsheared), got {value!r}")
+    return float(value)
+
+
+def no_shear_fields() -> dict:
+    """The shear fields of a run that reports no state: every one None."""
+    return {name: None for name in SHEAR_FIELDS}
+
+
+def shear_fields(system: System, shear_rate: float, time: np.ndarray, temperature: float,
+                 kinetic_pressure: np.ndarray, collisional_energy: np.ndarray, start: int,
+                 density: float, particles: int) -> dict:
+    """The contract's fields of a sheared run from its series after the transient (``start``).
+
+    ``temperature`` the steady ``T = Σ x_i T_i`` (for ``a*`` and ``η*``); ``kinetic_pressure``
+    (n, d, d) and ``collisional_energy`` (n,) the run's shear series (the collisional transfer
+    part of the stress is 0 in the Boltzmann limit, the only one the DSMC engine shears).
+
+    Besides the contract's fields: ``viscous_heating`` ``−a P_xy`` and ``collisional_power``
+    ``(n/N) dE_c/dt``, the two sides of the steady energy balance ``−a P_xy + (n/N) dE_c/dt = 0``
+    (per volume), each with its error.
+    """
+    d = system.dim
+    tensor = np.asarray(kinetic_pressure, dtype=float)
+    estimates = [[steady_state_average(tensor[:, a, b], start) for b in range(d)] for a in range(d)]
+    kinetic = np.array([[e.mean for e in row] for row in estimates])
+    errors = np.array([[e.error for e in row] for row in estimates])
+    collisional = np.zeros((d, d))
+    total = kinetic + collisional
+    pressure_series = tensor + collisional
+    p_series = np.trace(pressure_series, axis1=1, axis2=2) / d
+    first = steady_state_average((pressure_series[:, 0, 0] - pressure_series[:, 1, 1]) / p_series, start)
+    second = steady_state_average((pressure_series[:, 1, 1] - pressure_series[:, 2, 2]) / p_series, start) \
+        if d == 3 else None
+    eta = -total[0, 1] / shear_rate
+    eta_err = errors[0, 1] / shear_rate
+    eta_unit = reference_viscosity(system, temperature)
+    heating = steady_state_average(-shear_rate * pressure_series[:, 0, 1], start)
+    energy = np.asarray(collisional_energy, dtype=float)
+    steps = np.diff(time[start:])
+    if steps.size:
+        power = steady_state_average(np.diff(energy[start:]) / steps * (density / particles), 0)
+        power_mean, power_err = power.mean, power.error
+    else:
+        power_mean = power_err = float("nan")
+    return {
+        "a_star": shear_rate / collision_frequency(system, temperature),
+        "pressure_tensor": total.tolist(),
+        "pressure_tensor_err": errors.tolist(),
+        "pressure_tensor_kinetic": kinetic.tolist(),
+        "pressure_tensor_collisional": collisional.tolist(),
+        "eta": eta,
+        "eta_err": eta_err,
+        "eta_star": eta / eta_unit,
+        "eta_star_err": eta_err / eta_unit,
+        "normal_stress_1": first.mean,
+        "normal_stress_1_err": first.error,
+        "normal_stress_2": 0.0 if second is None else second.mean,
+        "normal_stress_2_err": 0.0 if second is None else second.error,
+        "viscous_heating": heating.mean,
+        "viscous_heating_err": heating.error,
+        "collisional_power": power_mean,
+        "collisional_power_err": power_err,
+    }
+
+
+def sheared(extra: dict) -> Optional[float]:
+    """The shear rate of a result's ``extra`` (None when unsheared)."""
+    rate = extra.get("shear_rate")
+    return float(rate) if rate else None
