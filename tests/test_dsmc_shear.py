@@ -1,0 +1,192 @@
+"""Uniform shear flow in DSMC (issue 21): the sheared Boltzmann equation's exact properties, the
+contract's JSON, refusals, checkpoints, and the Grad-level theory beside it."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from deltamix import System, theory
+from deltamix.engines import dsmc
+from deltamix.engines.shear import SHEAR_FIELDS
+from deltamix.paper.cases import case_one
+from deltamix.theory.transient import collision_frequency
+from deltamix.theory.viscosity import shear_viscosity
+
+
+def _binary(alpha=0.9, delta=1.0, dim=2):
+    return System([1.0, 2.0], [1.0, 1.2], [0.5, 0.5], dim=dim, alpha=alpha, delta=delta)
+
+
+def _unsheared_frequency(system):
+    return collision_frequency(system, float(system.fractions @ dsmc.default_initial_temperatures(system)))
+
+
+def _cli(*arguments):
+    return subprocess.run([sys.executable, "-m", "deltamix.cli", *arguments], capture_output=True, text=True)
+
+
+def _comparable(result):
+    data = result.to_dict(include_series=True)
+    for key in ("wall_seconds", "host", "checkpoint_file"):
+        data.pop(key, None)
+    return json.dumps(data, sort_keys=True)
+
+
+def test_shear_rate_zero_is_the_unsheared_run_and_json():
+    system = _binary()
+    plain = dsmc.run(system, 600, 20, seed=3)
+    zero = dsmc.run(system, 600, 20, seed=3, shear_rate=0.0)
+    assert _comparable(plain) == _comparable(zero)
+    data = zero.to_dict()
+    assert "shear_rate" not in data and not set(SHEAR_FIELDS) & set(data)
+
+
+def test_bad_shear_rates_are_refused_naming_the_field(tmp_path):
+    system = _binary()
+    for bad in (-0.1, math.nan, math.inf, "1", True):
+        with pytest.raises(ValueError, match=r"^shear_rate: must be finite and >= 0"):
+            dsmc.Simulation(system, 100, shear_rate=bad)
+    dense = System([1.0, 2.0], [1.0, 1.2], [0.5, 0.5], dim=2, phi=0.1, alpha=0.9, delta=1.0)
+    with pytest.raises(ValueError, match=r"^shear_rate: .*phi = 0"):
+        dsmc.Simulation(dense, 100, shear_rate=0.5)
+    with pytest.raises(ValueError, match=r"^diffusion:"):
+        dsmc.run(system, 200, 2, shear_rate=0.5, vacf=tmp_path / "v.csv")
+    path = tmp_path / "case.toml"
+    system.save(path)
+    for bad in ("-1", "nan", "x"):
+        done = _cli("dsmc", str(path), "--particles", "100", "--collisions-per-particle", "1", "--shear-rate", bad)
+        assert done.returncode == 2 and "--shear-rate" in done.stderr and len(done.stderr.strip().splitlines()) <= 2
+    dense.save(path)
+    done = _cli("dsmc", str(path), "--particles", "100", "--collisions-per-particle", "1", "--shear-rate", "0.5")
+    assert done.returncode == 2 and "--shear-rate:" in done.stderr, done.stderr
+
+
+def test_the_initial_shear_stress_grows_at_minus_a_p_yy():
+    """From an isotropic Maxwellian, dP_xy/dt = −a P_yy + (collisional term ∝ P_xy, zero at t = 0):
+    P_xy(t) − P_xy(0) = −a P_yy(0) t + O(ν a t²). The slope of a quadratic fit over t ≤ 0.01/ν
+    (a = 5ν: a strain of 0.05, the cubic term ≈ aνt² ≈ 5·10⁻⁴ of the linear one), over 16 seeds,
+    against −a P_yy(0) within 4 standard errors of the seeds' spread (the collisions' random kicks)."""
+    system = _binary(alpha=0.8)
+    temperatures = dsmc.default_initial_temperatures(system)
+    nu = _unsheared_frequency(system)
+    rate, step = 5.0 * nu, 0.001 / nu
+    slopes, expected = [], []
+    for seed in range(16):
+        simulation = dsmc.Simulation(system, 100_000, seed=seed, initial_temperatures=temperatures,
+                                     shear_rate=rate, sample_interval=step)
+        simulation.run(time=10.5 * step)
+        series = simulation.series()
+        tensor = series.extra["pressure_tensor_kinetic"]
+        time = series.time
+        slopes.append(np.polyfit(time, tensor[:, 0, 1] - tensor[0, 0, 1], 2)[1])
+        expected.append(-rate * tensor[0, 1, 1])
+    deviation = np.array(slopes) - np.array(expected)
+    error = deviation.std(ddof=1) / math.sqrt(len(deviation))
+    assert abs(deviation.mean()) < 4 * error, (deviation.mean(), error)
+    assert error < 0.01 * abs(np.mean(expected))  # the test resolves the slope to 1 %
+
+
+def _steady(system, astar, particles=4000, per_particle=600, seed=1):
+    rate = astar * _unsheared_frequency(system)
+    return rate, dsmc.run(system, particles, per_particle, seed=seed, shear_rate=rate)
+
+
+def test_viscous_heating_balances_the_collisions_in_the_steady_state():
+    """Energy balance per volume: −a P_xy (viscous heating) = −(n/N) dE_c/dt (the collisions' net
+    loss: inelasticity minus the Δ-injection), exactly on average; both measured, each with its
+    block-analysis error (combined as if independent: conservative, they are correlated)."""
+    for system in (_binary(), _binary(alpha=0.7, delta=0.5, dim=3)):
+        _, result = _steady(system, 0.4, particles=3000, per_particle=300)
+        data = result.to_dict()
+        assert result.status == "steady", result.no_steady_state
+        heating, power = data["viscous_heating"], data["collisional_power"]
+        assert heating > 0 and data["eta"] > 0
+        error = math.hypot(data["viscous_heating_err"], data["collisional_power_err"])
+        assert abs(heating + power) < 4 * error, (heating, power, error)
+        assert error < 0.05 * heating
+
+
+def test_sheared_json_has_the_contract_fields_and_the_grad_theory_is_within_a_few_percent():
+    """Against deltamix.theory.uniform_shear_flow (dilute, Grad level) at a* ≈ 0.3, α = 0.9: the
+    Grad closure of inelastic hard disks is known to reach T(a) and η(a) to a few per cent at
+    moderate dissipation (Montanero & Garzó; Brey, Ruiz-Montero & Moreno); 5 % (plus 4 standard
+    errors) is that level, wider than the measured gaps (docs/validation.md § Shear)."""
+    system = _binary()
+    rate, result = _steady(system, 0.3)
+    data = result.to_dict()
+    assert data["shear_rate"] == rate and data["status"] == "steady"
+    for key in SHEAR_FIELDS:
+        assert data[key] is not None, key
+    tensor = np.array(data["pressure_tensor"])
+    assert tensor.shape == (2, 2) and np.allclose(tensor, tensor.T, rtol=0, atol=4 * np.max(data["pressure_tensor_err"]))
+    assert np.all(np.array(data["pressure_tensor_collisional"]) == 0.0)
+    unit = 0.5 * system.mean_mass * system.delta_scale**2
+    # T = tr P / (n d) with n = 1: the same temperature, two ways.
+    assert abs(np.trace(tensor) / 2 - data["T_star"] * unit) < 1e-3 * data["T_star"] * unit
+    assert data["eta"] == pytest.approx(-tensor[0, 1] / rate)
+    assert data["normal_stress_2"] == 0.0
+    grad = theory.uniform_shear_flow(system, rate)
+    assert data["a_star"] == pytest.approx(grad.a_star, rel=0.05)
+    for measured, error, predicted in ((data["T_star"] * unit, data["T_star_err"] * unit, grad.temperature),
+                                       (data["eta"], data["eta_err"], grad.eta)):
+        assert abs(measured - predicted) < 0.05 * predicted + 4 * error, (measured, error, predicted)
+
+
+def test_elastic_shear_heats_for_ever_and_reports_no_state(tmp_path):
+    system = _binary(alpha=1.0, delta=0.5)
+    result = dsmc.run(system, 500, 20, shear_rate=0.5)
+    assert result.no_steady_state is not None and "never dissipated" in result.no_steady_state
+    data = result.to_dict()
+    assert data["eta"] is None and data["T_star"] is None
+    path = tmp_path / "case.toml"
+    system.save(path)
+    done = _cli("dsmc", str(path), "--particles", "500", "--collisions-per-particle", "20", "--shear-rate", "0.5")
+    assert done.returncode == 1 and "no steady state exists" in done.stderr and done.stdout == ""
+
+
+def test_a_sheared_run_resumed_from_a_checkpoint_is_the_run_never_stopped(tmp_path):
+    system = case_one(0.5, 2.0, 0.8)
+    path = tmp_path / "run.ckpt"
+    full = dsmc.run(system, 1000, 30, seed=4, shear_rate=0.7)
+    simulation = dsmc.Simulation(system, 1000, seed=4, collisions_per_particle=30, shear_rate=0.7)
+    simulation.run(collisions=5555)
+    simulation.save_checkpoint(path)
+    restored = dsmc.Simulation.load_checkpoint(path)
+    assert restored.same_state(simulation) and restored.shear_rate == 0.7
+    with pytest.raises(ValueError, match="^shear_rate: the checkpoint"):
+        dsmc.run(None, None, 1, resume=path, shear_rate=0.5)
+    resumed = dsmc.run(None, None, 2 * (full.collisions - 5555) / 1000, resume=path)
+    assert _comparable(resumed) == _comparable(full)
+    assert resumed.to_dict()["eta"] == full.to_dict()["eta"]
+
+
+def test_cli_prints_the_shear_fields(tmp_path):
+    path = tmp_path / "case.toml"
+    system = _binary()
+    system.save(path)
+    arguments = ["dsmc", str(path), "--particles", "2000", "--collisions-per-particle", "200", "--shear-rate", "2.0"]
+    done = _cli(*arguments, "--json")
+    assert done.returncode == 0, done.stderr
+    data = json.loads(done.stdout)
+    assert data["shear_rate"] == 2.0 and data["eta"] > 0 and len(data["pressure_tensor"]) == 2
+    table = _cli(*arguments)
+    assert table.returncode == 0 and "eta" in table.stdout and "a* = a/ν" in table.stdout
+
+
+@pytest.mark.validation
+def test_eta_at_small_shear_tends_to_the_navier_stokes_viscosity():
+    """a → 0: η(a) → the Navier–Stokes η (first Sonine order, deltamix.theory.shear_viscosity)
+    to within the Sonine truncation (≈ 2 % for disks) and the shear thinning at a* = 0.1 (a
+    fraction of a per cent at the Grad level), plus 4 standard errors."""
+    system = _binary()
+    rate, result = _steady(system, 0.1, particles=20_000, per_particle=4000)
+    data = result.to_dict()
+    navier_stokes = shear_viscosity(system).eta
+    thinning = theory.uniform_shear_flow(system, rate).eta / navier_stokes
+    assert abs(thinning - 1) < 0.01
+    assert abs(data["eta"] - navier_stokes) < 0.03 * navier_stokes + 4 * data["eta_err"], (data["eta"], data["eta_err"],
+                                                                                           navier_stokes)
