@@ -190,3 +190,33 @@ def test_eta_at_small_shear_tends_to_the_navier_stokes_viscosity():
     assert abs(thinning - 1) < 0.01
     assert abs(data["eta"] - navier_stokes) < 0.03 * navier_stokes + 4 * data["eta_err"], (data["eta"], data["eta_err"],
                                                                                            navier_stokes)
+
+
+def grad_table(particles=20_000, per_particle=2000, seed=1):
+    """DSMC against the Grad-level uniform shear flow over α and a* for Case I (m1/m2 = 1/2,
+    σ1/σ2 = 2) and Case III (λ = 2) at φ = 0: rows of (case, α, a* asked, system, the DSMC point
+    of :func:`deltamix.engines.dsmc.shear_result`). The table of docs/validation.md § Shear."""
+    from deltamix.paper.cases import case_three
+
+    rows = []
+    for name, make in (("I", lambda alpha: case_one(0.5, 2.0, alpha)), ("III", lambda alpha: case_three(2.0, alpha))):
+        for alpha in (0.9, 0.7, 0.5):
+            for a_star in (0.3, 1.0):
+                system = make(alpha)
+                rows.append((name, alpha, a_star, system, dsmc.shear_result(system, a_star, particles, per_particle, seed)))
+    return rows
+
+
+@pytest.mark.validation
+def test_the_grad_uniform_shear_flow_is_within_a_few_percent_at_moderate_dissipation():
+    """Case I and III over α and a* (docs/validation.md § Shear): where the Grad level is known to
+    hold for inelastic hard disks (α ≥ 0.7, a* ≤ 1), T(a) and η(a) within 5 % plus 4 standard
+    errors; the table also shows α = 0.5, where it is not asserted."""
+    for case, alpha, a_star, system, point in grad_table():
+        assert point["status"] == "steady", (case, alpha, a_star, point["no_steady_state"])
+        if alpha < 0.7:
+            continue
+        grad, measured_t = point["grad"], point["T_star"]
+        unit = 0.5 * system.mean_mass * system.delta_scale**2
+        assert abs(measured_t * unit - grad["T_shear"]) < 0.05 * grad["T_shear"] + 4 * point["T_star_err"] * unit
+        assert abs(point["eta"] - grad["eta_shear"]) < 0.05 * grad["eta_shear"] + 4 * point["eta_err"]

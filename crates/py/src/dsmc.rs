@@ -4,6 +4,7 @@
 
 use deltamix_core::dsmc::{
     Dsmc, DsmcConfig, Samples, Stop, DEFAULT_HISTOGRAM_FROM_FRACTION, DEFAULT_SAMPLE_INTERVAL_MEAN_FREE_TIMES,
+    MAX_STRAIN_BETWEEN_REBASES,
 };
 use deltamix_core::mixture::Mixture;
 use numpy::ndarray::{Array1, Array2, Array3};
@@ -288,7 +289,8 @@ impl PyDsmc {
 /// Every default of the DSMC engine's configuration (`deltamix_core::dsmc::DsmcConfig`), and
 /// of the run plan the Python layer applies: `sample_interval_mean_free_times` (samples every
 /// this many mean free times of the initial state) and `histogram_from` (the histograms from
-/// this fraction of the run's collisions on).
+/// this fraction of the run's collisions on); `shear_rate` (unsheared) and the sheared engine's
+/// `max_strain_between_rebases` (`deltamix_core::dsmc::MAX_STRAIN_BETWEEN_REBASES`).
 #[pyfunction]
 fn dsmc_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
@@ -297,6 +299,8 @@ fn dsmc_defaults(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     d.set_item("histogram_from_collisions", DsmcConfig::DEFAULT_HISTOGRAM_FROM_COLLISIONS)?;
     d.set_item("sample_interval_mean_free_times", DEFAULT_SAMPLE_INTERVAL_MEAN_FREE_TIMES)?;
     d.set_item("histogram_from", DEFAULT_HISTOGRAM_FROM_FRACTION)?;
+    d.set_item("shear_rate", DsmcConfig::new(2, 0, vec![1.0], 1.0).shear_rate)?;
+    d.set_item("max_strain_between_rebases", MAX_STRAIN_BETWEEN_REBASES)?;
     Ok(d)
 }
 

@@ -59,6 +59,7 @@ from .interrupt import check_checkpoint_every, periodic_checkpoints
 from .limits import check_memory, check_series_memory, cooled_to_floor, cooling_floor_note, planned_collisions
 from .progress import CollisionProgress
 from .results import SimulationResult, TimeSeries
+from ..theory.transient import collision_frequency
 from .shear import COLLISIONAL_ENERGY_SERIES, KINETIC_PRESSURE_SERIES, check_shear_rate
 from .simulation import EngineSimulation, check_diffusion_request, diffusion_state_exists, read_only
 
@@ -72,6 +73,7 @@ __all__ = [
     "mean_collision_frequency",
     "default_sheared_initial_temperatures",
     "shear_result",
+    "shear_rate_at",
 ]
 
 #: The engine's defaults, read from Rust (``deltamix._core.dsmc_defaults()``): the speed
@@ -634,3 +636,50 @@ def velocity_distribution(result: SimulationResult, species: int) -> VelocityDis
         samples=int(histograms["samples"]),
         particles=int(result.extra["species_counts"][species]),
     )
+
+
+def shear_rate_at(system: System, a_star: float) -> float:
+    """The shear rate ``a`` (system units) at which the Grad-level uniform shear flow
+    (:func:`deltamix.theory.uniform_shear_flow`) has the reduced rate ``a* = a/ν(T(a))`` — the
+    way to ask DSMC for a given ``a*`` (the measured ``a_star`` then differs from it by what the
+    Grad level misses in T(a)). ValueError for ``a* ≤ 0``; the theory's NoSteadyStateError where
+    it has no sheared state (Δ = 0, or every α = 1)."""
+    from scipy import optimize  # as in the theory: `import deltamix` stays light
+
+    if not (isinstance(a_star, (int, float)) and math.isfinite(a_star) and a_star > 0):
+        raise ValueError(f"a_star: must be a finite number > 0, got {a_star!r}")
+    steady = float(system.fractions @ default_initial_temperatures(system))
+    guess = a_star * collision_frequency(system, steady)
+
+    def mismatch(log_rate: float) -> float:
+        return math.log(theory.uniform_shear_flow(system, math.exp(log_rate)).a_star / a_star)
+
+    low, high = math.log(guess) - 1.0, math.log(guess) + 1.0
+    while mismatch(high) < 0:  # T(a) grows with a, so a* = a/ν(T(a)) grows more slowly than a
+        high += 1.0
+    return math.exp(optimize.brentq(mismatch, low, high, xtol=1e-12))
+
+
+def shear_result(system: System, a_star: float, particles: int, collisions_per_particle: float,
+                 seed: int = 0) -> dict:
+    """One DSMC point of the shear study (issue 21): a run sheared at :func:`shear_rate_at`
+    ``(system, a_star)`` and the numbers a study plots, one dict of plain numbers: ``a_star``
+    asked (``a_star_target``) and measured, ``shear_rate``, the steady ``T_star``, ``temperatures``
+    (T_i/(m̄Δ²/2)), ``gamma``, ``eta``, ``eta_star``, ``normal_stress_1``/``_2`` (each with
+    ``_err``), the ``pressure_tensor`` (with ``_err``), ``status`` and ``no_steady_state`` (None,
+    or why there are no averages), ``particles``, ``collisions``, ``seed``, ``method`` ("dsmc"),
+    and the Grad theory at the same ``a`` beside it (``grad``: :meth:`UniformShearFlow.to_dict`)."""
+    rate = shear_rate_at(system, a_star)
+    result = run(system, particles, collisions_per_particle, seed=seed, shear_rate=rate)
+    data = result.to_dict()
+    keys = ("a_star", "T_star", "temperatures", "gamma", "eta", "eta_star", "normal_stress_1", "normal_stress_2",
+            "pressure_tensor")
+    out = {"method": "dsmc", "a_star_target": float(a_star), "shear_rate": rate, "status": data["status"],
+           "no_steady_state": data.get("no_steady_state"), "particles": int(particles),
+           "collisions": int(result.collisions), "seed": int(seed)}
+    for key in keys:
+        out[key] = data.get(key)
+        if f"{key}_err" in data:
+            out[f"{key}_err"] = data[f"{key}_err"]
+    out["grad"] = theory.uniform_shear_flow(system, rate).to_dict()
+    return json.loads(json.dumps(out, default=float))
