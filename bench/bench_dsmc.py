@@ -5,6 +5,7 @@ same algorithm (bench/dsmc_numpy_reference.py) on the same system in the same ru
 
     python bench/bench_dsmc.py            # the full table (a few minutes; N = 10⁷ needs ~1 GB)
     python bench/bench_dsmc.py --quick    # N = 10⁴ and 10⁵ only, shorter runs (~1 min)
+    python bench/bench_dsmc.py --shear 0.5 [--quick]   # sheared beside unsheared (issue 21)
 
 The systems, each started at its theory steady state and relaxed for 2 collisions per
 particle before timing (Δ_ij = 1, φ = 0, as the paper's Case I):
@@ -25,6 +26,11 @@ The last lines check the issue's targets at N = 10⁵: the default run ≥ 0.9 o
 alone, the disparate mixtures' rates beside Case I's (measured side by side, since absolute
 rates on a shared machine are not reliable), ≥ 2·10⁷ collisions/s (on a quiet machine), and the
 default run ≥ 25× the numpy version of the same system.
+
+``--shear A*``: instead, Case I (d = 2, 3) sheared at ``a = A*·ν`` (ν the collision frequency of
+the unsheared steady state; the sheared run starts at the Grad-level T(a)) beside the same run
+unsheared, engine alone and default run, each pair timed alternately in one process, and their
+ratios (docs/performance.md § Uniform shear flow).
 """
 
 from __future__ import annotations
@@ -76,14 +82,17 @@ def timed(function):
     return time.thread_time() - cpu, time.perf_counter() - wall
 
 
-def rust_rate(system: System, particles: int, collisions_per_particle: float, seed: int = 1, repeats: int = 3):
+def rust_rate(system: System, particles: int, collisions_per_particle: float, seed: int = 1, repeats: int = 3,
+              shear_rate: float = 0.0):
     """Best of ``repeats`` timings of ``collisions_per_particle`` collisions per particle each,
     one after the other on the same (steady) state: (collisions/CPU-s, collisions/wall-s,
     acceptance, bytes per particle)."""
     core = system.core_arguments()
-    temperatures = [float(t) for t in dsmc.default_initial_temperatures(system)]
+    start = dsmc.default_sheared_initial_temperatures(system, shear_rate) if shear_rate > 0 \
+        else dsmc.default_initial_temperatures(system)
+    temperatures = [float(t) for t in start]
     engine = Dsmc(core["dim"], core["masses"], core["diameters"], core["fractions"], core["phi"], core["alpha"],
-                  core["delta"], core["chi"], particles, seed, temperatures, 1e300)
+                  core["delta"], core["chi"], particles, seed, temperatures, 1e300, shear_rate=shear_rate)
     engine.advance(particles)  # 2 collisions per particle: relax
     best = None
     for _ in range(repeats):
@@ -97,12 +106,14 @@ def rust_rate(system: System, particles: int, collisions_per_particle: float, se
     return (*best, engine.bytes_per_particle)
 
 
-def default_rate(system: System, particles: int, collisions_per_particle: float, seed: int = 1, repeats: int = 3):
+def default_rate(system: System, particles: int, collisions_per_particle: float, seed: int = 1, repeats: int = 3,
+                 shear_rate: float = 0.0):
     """Best of ``repeats`` default runs of ``collisions_per_particle`` (a new Simulation each):
     (collisions/CPU-s, collisions/wall-s) of ``run()`` and ``result()``."""
     best = None
     for _ in range(repeats):
-        simulation = dsmc.Simulation(system, particles, seed=seed, collisions_per_particle=collisions_per_particle)
+        simulation = dsmc.Simulation(system, particles, seed=seed, collisions_per_particle=collisions_per_particle,
+                                     shear_rate=shear_rate)
         cpu, wall = timed(lambda: (simulation.run(), simulation.result()))
         measured = (simulation.collisions / cpu, simulation.collisions / wall)
         if best is None or measured[0] > best[0]:
@@ -120,12 +131,45 @@ def numpy_rate(system: System, particles: int, collisions: int, seed: int = 1):
     return done / cpu, done / wall
 
 
+def shear_table(a_star: float, quick: bool) -> int:
+    """Sheared beside unsheared (``--shear``): Case I, d = 2 and 3, the engine alone and the
+    default run, each pair timed alternately (best of three), and the ratios."""
+    from deltamix.theory.transient import collision_frequency
+
+    sizes = [10_000, 100_000] if quick else [10_000, 100_000, 1_000_000]
+    per_particle = 4.0 if quick else 10.0
+    print(f"deltamix {__version__} DSMC under shear — {platform.processor() or platform.machine()}, "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.1f} at start; one core, CPU time; a* = {a_star:g}")
+    header = (f"{'system':<8} {'d':>1} {'N':>7} | {'engine c/s':>10} {'sheared':>10} {'ratio':>6} | "
+              f"{'default c/s':>11} {'sheared':>10} {'ratio':>6} | {'load':>4}")
+    print(header)
+    print("-" * len(header))
+    for dim in (2, 3):
+        system = case_one(dim)
+        rate = a_star * collision_frequency(system, float(system.fractions @ dsmc.default_initial_temperatures(system)))
+        for particles in sizes:
+            each = max(per_particle, 2 * 2_000_000 / particles)
+            engine = [rust_rate(system, particles, each, shear_rate=a)[0] for a in (0.0, rate)]
+            default = [default_rate(system, particles, each, shear_rate=a)[0] for a in (0.0, rate)]
+            print(f"{'Case I':<8} {dim:>1} {particles:>7.0e} | {engine[0]:>10.3e} {engine[1]:>10.3e} "
+                  f"{engine[1] / engine[0]:>6.3f} | {default[0]:>11.3e} {default[1]:>10.3e} "
+                  f"{default[1] / default[0]:>6.3f} | {os.getloadavg()[0]:>4.1f}", flush=True)
+    print(f"load average {os.getloadavg()[0]:.1f} at the end")
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="N = 1e4 and 1e5 only, shorter runs")
+    parser.add_argument("--shear", type=float, metavar="A_STAR", default=None,
+                        help="instead: sheared at a = A_STAR·ν beside unsheared (Case I, d = 2, 3)")
     parser.add_argument("--memory", action="store_true",
                         help="also the peak resident bytes per particle at N = 1e6 and 1e7 (a fresh process each)")
     args = parser.parse_args(argv)
+    if args.shear is not None:
+        if not (args.shear > 0 and np.isfinite(args.shear)):
+            parser.error(f"--shear: must be a finite number > 0 (allowed: (0, inf)), got {args.shear}")
+        return shear_table(args.shear, args.quick)
     per_particle = 4.0 if args.quick else 10.0
     # Each Rust timing runs at least this many collisions (≈ 0.1 s quick, 0.25 s full).
     least = 2_000_000 if args.quick else 5_000_000

@@ -394,7 +394,8 @@ def test_the_defaults_are_the_engines():
 
     assert dsmc.DEFAULTS == _core.dsmc_defaults()
     assert set(dsmc.DEFAULTS) == {"histogram_bins", "histogram_max_speed", "histogram_from_collisions",
-                                  "sample_interval_mean_free_times", "histogram_from"}
+                                  "sample_interval_mean_free_times", "histogram_from", "shear_rate",
+                                  "max_strain_between_rebases"}
     result = dsmc.run(case_one(0.5, 2.0, 0.9), 200, 4, seed=1)
     histograms = result.extra["speed_histograms"]
     assert len(histograms["edges"]) == dsmc.DEFAULTS["histogram_bins"] + 1

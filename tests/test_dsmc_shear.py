@@ -194,27 +194,30 @@ def test_eta_at_small_shear_tends_to_the_navier_stokes_viscosity():
 
 def grad_table(particles=20_000, per_particle=2000, seed=1):
     """DSMC against the Grad-level uniform shear flow over α and a* for Case I (m1/m2 = 1/2,
-    σ1/σ2 = 2) and Case III (λ = 2) at φ = 0: rows of (case, α, a* asked, system, the DSMC point
-    of :func:`deltamix.engines.dsmc.shear_result`). The table of docs/validation.md § Shear."""
+    σ1/σ2 = 2) and Case III (λ = 2) at φ = 0, sheared at a = f·ν₀ (ν₀ the collision frequency of
+    the unsheared steady state, f = 0.3, 1, 3): rows of (case, α, f, system, the DSMC point of
+    :func:`deltamix.engines.dsmc.shear_result`). The table of docs/validation.md § Shear."""
     from deltamix.paper.cases import case_three
 
     rows = []
     for name, make in (("I", lambda alpha: case_one(0.5, 2.0, alpha)), ("III", lambda alpha: case_three(2.0, alpha))):
         for alpha in (0.9, 0.7, 0.5):
-            for a_star in (0.3, 1.0):
+            for factor in (0.3, 1.0, 3.0):
                 system = make(alpha)
-                rows.append((name, alpha, a_star, system, dsmc.shear_result(system, a_star, particles, per_particle, seed)))
+                rate = factor * _unsheared_frequency(system)
+                rows.append((name, alpha, factor, system, dsmc.shear_result(system, rate, particles, per_particle, seed)))
     return rows
 
 
 @pytest.mark.validation
 def test_the_grad_uniform_shear_flow_is_within_a_few_percent_at_moderate_dissipation():
-    """Case I and III over α and a* (docs/validation.md § Shear): where the Grad level is known to
+    """Case I and III over α and a (docs/validation.md § Shear): where the Grad level is known to
     hold for inelastic hard disks (α ≥ 0.7, a* ≤ 1), T(a) and η(a) within 5 % plus 4 standard
-    errors; the table also shows α = 0.5, where it is not asserted."""
-    for case, alpha, a_star, system, point in grad_table():
-        assert point["status"] == "steady", (case, alpha, a_star, point["no_steady_state"])
-        if alpha < 0.7:
+    errors; the table also shows α = 0.5 and a* > 1, where it is not asserted (there the Grad
+    level misses T by up to 9 %)."""
+    for case, alpha, factor, system, point in grad_table():
+        assert point["status"] == "steady", (case, alpha, factor, point["no_steady_state"])
+        if alpha < 0.7 or point["a_star"] > 1.0:
             continue
         grad, measured_t = point["grad"], point["T_star"]
         unit = 0.5 * system.mean_mass * system.delta_scale**2

@@ -184,12 +184,12 @@ class Simulation(EngineSimulation):
         histogram_bins: Optional[int] = None,
         histogram_max_speed: Optional[float] = None,
         sample_every_collisions: Optional[int] = None,
-        shear_rate: float = 0.0,
+        shear_rate: Optional[float] = None,
     ):
         if not isinstance(system, System):
             raise ValueError(f"system: must be a deltamix.System, got {type(system).__name__}")
         particles = _check_count("particles", particles, 2)
-        shear_rate = check_shear_rate(shear_rate)
+        shear_rate = check_shear_rate(DEFAULTS["shear_rate"] if shear_rate is None else shear_rate)
         if shear_rate > 0 and system.phi > 0:
             raise ValueError(f"shear_rate: DSMC shears the Boltzmann limit phi = 0 only (the Enskog shift across the "
                              f"contact at phi > 0 is not implemented), got phi = {system.phi:g}")
@@ -508,7 +508,7 @@ def run(
         total = planned_collisions(collisions_per_particle, particles)
         simulation = Simulation(system, particles, seed=0 if seed is None else seed, initial_temperatures=initial_temperatures,
                                 sample_interval=sample_interval, collisions_per_particle=collisions_per_particle,
-                                histogram_from=histogram_from, shear_rate=0.0 if shear_rate is None else shear_rate)
+                                histogram_from=histogram_from, shear_rate=shear_rate)
 
     check_series_memory(collisions_per_particle, 1.0 / DEFAULTS["sample_interval_mean_free_times"], simulation.system.species)
     if tracers_per_species is not None and vacf is None and msd is None:
@@ -642,8 +642,10 @@ def shear_rate_at(system: System, a_star: float) -> float:
     """The shear rate ``a`` (system units) at which the Grad-level uniform shear flow
     (:func:`deltamix.theory.uniform_shear_flow`) has the reduced rate ``a* = a/ν(T(a))`` — the
     way to ask DSMC for a given ``a*`` (the measured ``a_star`` then differs from it by what the
-    Grad level misses in T(a)). ValueError for ``a* ≤ 0``; the theory's NoSteadyStateError where
-    it has no sheared state (Δ = 0, or every α = 1)."""
+    Grad level misses in T(a)). ``a*(a)`` grows from 0 towards the inelastic-hard-sphere value of
+    the same α (the Δ-injection's share vanishing as T(a) grows), never beyond: ValueError for
+    ``a* ≤ 0`` or an ``a*`` out of reach; the theory's NoSteadyStateError where it has no sheared
+    state (Δ = 0, or every α = 1)."""
     from scipy import optimize  # as in the theory: `import deltamix` stays light
 
     if not (isinstance(a_star, (int, float)) and math.isfinite(a_star) and a_star > 0):
@@ -655,26 +657,36 @@ def shear_rate_at(system: System, a_star: float) -> float:
         return math.log(theory.uniform_shear_flow(system, math.exp(log_rate)).a_star / a_star)
 
     low, high = math.log(guess) - 1.0, math.log(guess) + 1.0
-    while mismatch(high) < 0:  # T(a) grows with a, so a* = a/ν(T(a)) grows more slowly than a
+    while True:  # T(a) grows with a, so a* = a/ν(T(a)) grows more slowly than a
+        try:
+            if mismatch(high) >= 0:
+                break
+        except theory.NoSteadyStateError:
+            high = math.inf
+        if high > math.log(guess) + 12.0:
+            raise ValueError(f"a_star: {a_star:g} is beyond the reduced shear rates the Grad uniform shear flow of this "
+                             "mixture reaches (a* < its Δ = 0 value at the same α)")
         high += 1.0
     return math.exp(optimize.brentq(mismatch, low, high, xtol=1e-12))
 
 
-def shear_result(system: System, a_star: float, particles: int, collisions_per_particle: float,
+def shear_result(system: System, shear_rate: float, particles: int, collisions_per_particle: float,
                  seed: int = 0) -> dict:
-    """One DSMC point of the shear study (issue 21): a run sheared at :func:`shear_rate_at`
-    ``(system, a_star)`` and the numbers a study plots, one dict of plain numbers: ``a_star``
-    asked (``a_star_target``) and measured, ``shear_rate``, the steady ``T_star``, ``temperatures``
+    """One DSMC point of the shear study (issue 21): a run sheared at ``shear_rate`` (system
+    units; :func:`shear_rate_at` gives the one of a reduced rate) and the numbers a study plots,
+    one dict of plain numbers: the measured ``a_star``, ``shear_rate``, the steady ``T_star``, ``temperatures``
     (T_i/(m̄Δ²/2)), ``gamma``, ``eta``, ``eta_star``, ``normal_stress_1``/``_2`` (each with
     ``_err``), the ``pressure_tensor`` (with ``_err``), ``status`` and ``no_steady_state`` (None,
     or why there are no averages), ``particles``, ``collisions``, ``seed``, ``method`` ("dsmc"),
     and the Grad theory at the same ``a`` beside it (``grad``: :meth:`UniformShearFlow.to_dict`)."""
-    rate = shear_rate_at(system, a_star)
+    rate = check_shear_rate(shear_rate)
+    if rate == 0:
+        raise ValueError("shear_rate: must be > 0 for a point of the shear study, got 0")
     result = run(system, particles, collisions_per_particle, seed=seed, shear_rate=rate)
     data = result.to_dict()
     keys = ("a_star", "T_star", "temperatures", "gamma", "eta", "eta_star", "normal_stress_1", "normal_stress_2",
             "pressure_tensor")
-    out = {"method": "dsmc", "a_star_target": float(a_star), "shear_rate": rate, "status": data["status"],
+    out = {"method": "dsmc", "shear_rate": rate, "status": data["status"],
            "no_steady_state": data.get("no_steady_state"), "particles": int(particles),
            "collisions": int(result.collisions), "seed": int(seed)}
     for key in keys:
