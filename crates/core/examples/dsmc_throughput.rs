@@ -1,6 +1,7 @@
 //! Collisions per second of the DSMC engine on one core: `cargo run --release --example
-//! dsmc_throughput -- DIM PARTICLES COLLISIONS_PER_PARTICLE` (the Python bench/bench_dsmc.py is
-//! the reference benchmark; this one isolates the Rust engine).
+//! dsmc_throughput -- DIM PARTICLES COLLISIONS_PER_PARTICLE [SHEAR_RATE]` (the Python
+//! bench/bench_dsmc.py is the reference benchmark; this one isolates the Rust engine; SHEAR_RATE,
+//! default 0, shears the run: a = 3 is a* ≈ 0.5 for the 2D Case I here).
 
 use deltamix_core::dsmc::{Dsmc, DsmcConfig};
 use deltamix_core::mixture::Mixture;
@@ -26,6 +27,7 @@ fn main() {
     let dim: usize = args.get(1).map_or(3, |a| a.parse().unwrap());
     let particles: usize = args.get(2).map_or(100_000, |a| a.parse().unwrap());
     let per_particle: f64 = args.get(3).map_or(20.0, |a| a.parse().unwrap());
+    let shear_rate: f64 = args.get(4).map_or(0.0, |a| a.parse().unwrap());
     // Case I of the paper: m1/m2 = 1/2, σ1 = 2σ2, x1 = ½, α = 0.7, Δ_ij = 1, φ = 0.
     let mixture = Mixture::new(
         dim,
@@ -49,7 +51,7 @@ fn main() {
         histogram_bins: 1,
         histogram_max_speed: 6.0,
         histogram_from_collisions: u64::MAX,
-        shear_rate: 0.0,
+        shear_rate,
     };
     let mut dsmc = Dsmc::new(&mixture, &config).unwrap();
     // Relax first (2 collisions per particle, as in bench/bench_dsmc.py), then time.

@@ -110,7 +110,15 @@
 //! `config` (the set-up and its defaults), `init` (validation, rates, initial state),
 //! `majorant` (caps, tail lists, excess candidates), `selection` (candidate kinds and their
 //! alias table), `batch` (candidates drawn ahead), `random` (variates from raw words),
-//! `sampling` (time series and histograms), `checkpoint`, and `engine` (the loop).
+//! `sampling` (time series and histograms), `shear` (uniform shear flow: the Lagrangian frame,
+//! the majorant's stretch, the pressure tensor), `checkpoint`, and `engine` (the loop).
+//!
+//! # Uniform shear flow
+//!
+//! With [`DsmcConfig::shear_rate`] `a > 0` (φ = 0 only) the engine simulates the steady uniform
+//! shear flow `u_x = a y` on the peculiar velocities, streamed exactly between collisions
+//! (`dV_x/dt = −a V_y`); see the `shear` module. The unsheared loop is a separate
+//! instantiation of the same code and is unchanged.
 
 use crate::error::Result;
 use crate::mixture::Mixture;

@@ -44,9 +44,11 @@
 use serde::{Deserialize, Serialize};
 
 /// The largest strain `a τ_reach` between two rebases (unless the sample interval is shorter):
-/// `λ(0.5) = 1.28`, the candidate rate's inflation it costs, against one extra pass over the
-/// particles per `0.5/a` of time (bench/bench_dsmc.py measures the trade).
-pub const MAX_STRAIN_BETWEEN_REBASES: f64 = 0.5;
+/// `λ(0.2) = 1.105`, the candidate rate's inflation it costs, against one extra pass over the
+/// particles (and refresh) per `0.2/a` of time. Measured (examples/dsmc_throughput, 2D Case I,
+/// N = 10⁵, a* ≈ 0.5, docs/performance.md): 0.1, 0.2 and 0.5 give 0.72, 0.78 and 0.71 of the
+/// unsheared engine's rate.
+pub const MAX_STRAIN_BETWEEN_REBASES: f64 = 0.2;
 
 /// Relative margin on `λ`: the rounding of `|g_V|²` can exceed `λ²|g_W|²` by a few ulp; a
 /// larger bound never biases the thinning.
