@@ -179,17 +179,22 @@ def test_cli_prints_the_shear_fields(tmp_path):
 
 @pytest.mark.validation
 def test_eta_at_small_shear_tends_to_the_navier_stokes_viscosity():
-    """a → 0: η(a) → the Navier–Stokes η (first Sonine order, deltamix.theory.shear_viscosity)
-    to within the Sonine truncation (≈ 2 % for disks) and the shear thinning at a* = 0.1 (a
-    fraction of a per cent at the Grad level), plus 4 standard errors."""
+    """a → 0: η*(a) = η/η⁰(T(a)) → the Navier–Stokes η* (first Sonine order,
+    deltamix.theory.shear_viscosity) to within the Sonine truncation (≈ 2–3 % for inelastic disks,
+    the gap docs/validation.md § Shear measures at a* ≈ 0.3) plus 4 standard errors, at a* ≈ 0.05,
+    where the Grad level's η* differs from the Navier–Stokes one by less than 1 % (asserted: the
+    O(a*²) of shear thinning and of the viscous heating's rise of T)."""
     system = _binary()
-    rate, result = _steady(system, 0.1, particles=20_000, per_particle=4000)
+    rate, result = _steady(system, 0.05, particles=20_000, per_particle=6000)
     data = result.to_dict()
-    navier_stokes = shear_viscosity(system).eta
-    thinning = theory.uniform_shear_flow(system, rate).eta / navier_stokes
-    assert abs(thinning - 1) < 0.01
-    assert abs(data["eta"] - navier_stokes) < 0.03 * navier_stokes + 4 * data["eta_err"], (data["eta"], data["eta_err"],
-                                                                                           navier_stokes)
+    navier_stokes = shear_viscosity(system)
+    grad = theory.uniform_shear_flow(system, rate)
+    from deltamix.theory.viscosity import reference_viscosity
+
+    grad_star = grad.eta / reference_viscosity(system, grad.temperature)
+    assert abs(grad_star / navier_stokes.eta_star - 1) < 0.01
+    assert abs(data["eta_star"] - navier_stokes.eta_star) < 0.03 * navier_stokes.eta_star + 4 * data["eta_star_err"], \
+        (data["eta_star"], data["eta_star_err"], navier_stokes.eta_star)
 
 
 def grad_table(particles=20_000, per_particle=2000, seed=1):
