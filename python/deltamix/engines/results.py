@@ -310,17 +310,19 @@ class SimulationResult:
             if values.ndim == 1 and name not in _CUMULATIVE_SERIES:
                 estimate = self._average(values)
                 out[name], out[f"{name}_err"] = estimate.mean, estimate.error
-        if self.shear_rate is not None:
+        if self.shear_rate is not None and _shear.KINETIC_PRESSURE_SERIES in self.series.extra:
             out.update(self._shear_averages(self._average(total).mean))
         return out
 
     def _shear_averages(self, temperature: float) -> dict:
-        """The sheared run's fields (:func:`.shear.shear_fields`) over the steady part."""
+        """The sheared run's fields (:func:`.shear.shear_fields`) over the steady part, from the
+        series an engine records under the names of :mod:`.shear` (``collision_density`` in
+        ``extra``: the n of the pressure tensor's units)."""
         extra = self.series.extra
         return _shear.shear_fields(
             self.system, self.shear_rate, self.series.time, temperature, extra[_shear.KINETIC_PRESSURE_SERIES],
             extra[_shear.COLLISIONAL_ENERGY_SERIES], self.start, float(self.extra["collision_density"]),
-            int(self.parameters["particles"]))
+            int(self.parameters["particles"]), extra.get(_shear.COLLISIONAL_PRESSURE_SERIES))
 
     def to_dict(self, *, include_series: bool = False) -> dict:
         data = {

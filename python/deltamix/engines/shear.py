@@ -22,11 +22,14 @@ from ..theory.viscosity import reference_viscosity
 from .statistics import steady_state_average
 
 __all__ = ["SHEAR_FIELDS", "check_shear_rate", "shear_fields", "no_shear_fields", "KINETIC_PRESSURE_SERIES",
-           "COLLISIONAL_ENERGY_SERIES"]
+           "COLLISIONAL_PRESSURE_SERIES", "COLLISIONAL_ENERGY_SERIES"]
 
 #: The series a sheared run adds to its :class:`~deltamix.engines.results.TimeSeries`: the
 #: kinetic pressure tensor at each sample, shape (n, d, d)...
 KINETIC_PRESSURE_SERIES = "pressure_tensor_kinetic"
+#: ... the collisional transfer part of it, shape (n, d, d), where an engine measures one (absent:
+#: zero, as in DSMC at φ = 0)...
+COLLISIONAL_PRESSURE_SERIES = "pressure_tensor_collisional"
 #: ... and the cumulative energy the collisions changed, ``E_c = Σ ΔE`` (Δ-injection minus the
 #: inelastic loss, system units of energy), shape (n,): a running total, never averaged.
 COLLISIONAL_ENERGY_SERIES = "collisional_energy"
@@ -55,12 +58,13 @@ def no_shear_fields() -> dict:
 
 def shear_fields(system: System, shear_rate: float, time: np.ndarray, temperature: float,
                  kinetic_pressure: np.ndarray, collisional_energy: np.ndarray, start: int,
-                 density: float, particles: int) -> dict:
+                 density: float, particles: int, collisional_pressure: Optional[np.ndarray] = None) -> dict:
     """The contract's fields of a sheared run from its series after the transient (``start``).
 
     ``temperature`` the steady ``T = Σ x_i T_i`` (for ``a*`` and ``η*``); ``kinetic_pressure``
     (n, d, d) and ``collisional_energy`` (n,) the run's shear series (the collisional transfer
-    part of the stress is 0 in the Boltzmann limit, the only one the DSMC engine shears).
+    part of the stress, ``collisional_pressure`` (n, d, d), is 0 when not given: the Boltzmann
+    limit, the only one the DSMC engine shears).
 
     Besides the contract's fields: ``viscous_heating`` ``−a P_xy`` and ``collisional_power``
     ``(n/N) dE_c/dt``, the two sides of the steady energy balance ``−a P_xy + (n/N) dE_c/dt = 0``
@@ -70,10 +74,13 @@ def shear_fields(system: System, shear_rate: float, time: np.ndarray, temperatur
     tensor = np.asarray(kinetic_pressure, dtype=float)
     estimates = [[steady_state_average(tensor[:, a, b], start) for b in range(d)] for a in range(d)]
     kinetic = np.array([[e.mean for e in row] for row in estimates])
-    errors = np.array([[e.error for e in row] for row in estimates])
-    collisional = np.zeros((d, d))
-    total = kinetic + collisional
-    pressure_series = tensor + collisional
+    collisional_series = np.zeros_like(tensor) if collisional_pressure is None \
+        else np.asarray(collisional_pressure, dtype=float)
+    pressure_series = tensor + collisional_series
+    totals = [[steady_state_average(pressure_series[:, a, b], start) for b in range(d)] for a in range(d)]
+    total = np.array([[e.mean for e in row] for row in totals])
+    errors = np.array([[e.error for e in row] for row in totals])
+    collisional = total - kinetic if collisional_pressure is not None else np.zeros((d, d))
     p_series = np.trace(pressure_series, axis1=1, axis2=2) / d
     first = steady_state_average((pressure_series[:, 0, 0] - pressure_series[:, 1, 1]) / p_series, start)
     second = steady_state_average((pressure_series[:, 1, 1] - pressure_series[:, 2, 2]) / p_series, start) \
