@@ -7,6 +7,7 @@
 * :mod:`~deltamix.engines.results` — :class:`SimulationResult` and :class:`TimeSeries`, shared
   by both;
 * :mod:`~deltamix.engines.statistics` — steady-state detection and averages with error bars;
+* :mod:`~deltamix.engines.shear` — what a sheared run measures (pressure tensor, η, a*);
 * :mod:`~deltamix.engines.progress` — the collision-count progress bar.
 
 The engine modules are imported on first use (``from deltamix.engines import dsmc``).
