@@ -1,11 +1,18 @@
 """What the self-diffusion measurement costs: the same run with it off and on, side by side.
 
-For each engine and case, runs the same seeded simulation twice in alternation (off, on, off,
-on, … ``--repeats`` times each, the order swapped every other pair) in this one process, and
-prints the ratio of the median CPU times of this process (``time.process_time``: less
-sensitive than wall time to other jobs on a shared machine), on/off. The issue's budget is
-1.10. Absolute times mean little on a shared machine; the ratio of interleaved runs is what to
-read (record dated results in docs/performance.md).
+For each engine and case, prepares one seeded simulation (MD: placed and melted once), keeps its
+checkpoint, and runs copies of that very state in rotation, ``--repeats`` times each:
+
+* ``off``: no measurement;
+* ``hook``: the measurement switched on but its correlator never sampled (``every`` = 10⁹): only
+  the per-collision displacement update and the per-particle records it keeps;
+* ``on``: the measurement as the command line switches it on.
+
+It prints, per case, the median CPU time of this process (``time.process_time``: less sensitive
+than wall time to other jobs on a shared machine) of each mode, the ratios hook/off and on/off of
+the medians, and the range of on/off over the repeats (each repeat's three runs follow each
+other, so their ratio sees the same load). The issue's budget is on/off ≤ 1.10. Absolute times
+mean little on a shared machine; record dated ratios in docs/performance.md.
 
     python bench/bench_diffusion.py [--repeats R] [--collisions-per-particle C]
 """
@@ -31,14 +38,23 @@ CASES = [
     ("dsmc", 2, 0.0, 100_000),
     ("dsmc", 3, 0.0, 100_000),
 ]
+MODES = ("off", "hook", "on")
+#: ``every`` of the ``hook`` mode: the correlator never takes a sample within a benchmark run.
+NEVER = 10 ** 9
 
 
-def _timed(engine: str, dim: int, phi: float, n: int, cpp: float, on: bool) -> float:
-    system = _system(dim, phi)
-    sim = md.Simulation(system, n, seed=1) if engine == "md" else dsmc.Simulation(system, n, seed=1)
-    if on:
+def _prepared(engine: str, dim: int, phi: float, n: int) -> tuple:
+    """The engine's class and the checkpoint bytes of its prepared state."""
+    kind = md.Simulation if engine == "md" else dsmc.Simulation
+    return kind, kind(_system(dim, phi), n, seed=1).checkpoint_bytes()
+
+
+def _timed(kind, state: bytes, mode: str, collisions: int) -> float:
+    sim = kind.from_checkpoint_bytes(state)
+    if mode == "hook":
+        sim.enable_diffusion(every=NEVER)
+    elif mode == "on":
         sim.enable_diffusion()
-    collisions = int(cpp * n / 2)
     start = time.process_time()
     sim.run(collisions=collisions)
     return time.process_time() - start
@@ -46,8 +62,8 @@ def _timed(engine: str, dim: int, phi: float, n: int, cpp: float, on: bool) -> f
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--collisions-per-particle", type=float, default=100.0)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--collisions-per-particle", type=float, default=200.0)
     args = parser.parse_args(argv)
     if args.repeats < 1:
         sys.stderr.write(f"--repeats: must be >= 1 (allowed: 1, 2, ...), got {args.repeats}\n")
@@ -55,14 +71,20 @@ def main(argv=None) -> int:
     if not args.collisions_per_particle > 0:
         sys.stderr.write(f"--collisions-per-particle: must be > 0 (allowed: > 0), got {args.collisions_per_particle}\n")
         return 2
-    print("engine  d   phi      N   off [cpu s]  on [cpu s]  on/off")
+    print("engine  d   phi       N  off [cpu s]  hook [cpu s]  on [cpu s]  hook/off  on/off  on/off range")
     for engine, dim, phi, n in CASES:
-        off, on = [], []
+        kind, state = _prepared(engine, dim, phi, n)
+        collisions = int(args.collisions_per_particle * n / 2)
+        times = {mode: [] for mode in MODES}
         for repeat in range(args.repeats):
-            for measured in ((False, True) if repeat % 2 == 0 else (True, False)):
-                (on if measured else off).append(_timed(engine, dim, phi, n, args.collisions_per_particle, measured))
-        a, b = statistics.median(off), statistics.median(on)
-        print(f"{engine:6s}  {dim}  {phi:4.2f}  {n:6d}  {a:11.3f}  {b:10.3f}  {b / a:6.3f}", flush=True)
+            order = MODES[repeat % 3:] + MODES[:repeat % 3]  # each mode first, middle, last in turn
+            for mode in order:
+                times[mode].append(_timed(kind, state, mode, collisions))
+        median = {mode: statistics.median(values) for mode, values in times.items()}
+        pairs = [on / off for on, off in zip(times["on"], times["off"])]
+        print(f"{engine:6s}  {dim}  {phi:4.2f}  {n:6d}  {median['off']:11.3f}  {median['hook']:12.3f}  "
+              f"{median['on']:10.3f}  {median['hook'] / median['off']:8.3f}  {median['on'] / median['off']:6.3f}  "
+              f"{min(pairs):.3f}–{max(pairs):.3f}", flush=True)
     return 0
 
 

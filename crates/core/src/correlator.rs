@@ -156,7 +156,18 @@ impl Correlator {
             };
             ring[slot * 2 * D..(slot + 1) * 2 * D].copy_from_slice(&new[..2 * D]);
             let g = g as usize;
-            for j in first_lag..=last_lag {
+            // Lag 0 (level 0 only): Δr = 0, so only v·v is summed (the same sums as the general
+            // loop gives, without its work: one lag in nine per sample and channel).
+            let mut first = first_lag;
+            if first == 0 {
+                let mut vv = 0.0;
+                for k in 0..D {
+                    vv += new[D + k] * new[D + k];
+                }
+                sums[g * 3 + 1] += vv;
+                first = 1;
+            }
+            for j in first..=last_lag {
                 let old_slot = if slot >= j { slot - j } else { slot + p - j };
                 let old = &ring[old_slot * 2 * D..(old_slot + 1) * 2 * D];
                 let (mut msd, mut vv, mut vr) = (0.0, 0.0, 0.0);

@@ -7,22 +7,40 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-/// The configuration from the bindings' optional arguments (`None` = the core's default;
-/// `tracers_per_species = None`: all particles).
-pub fn config_from(
-    every: Option<u64>,
-    points: Option<usize>,
-    factor: Option<usize>,
-    tracers_per_species: Option<usize>,
-    blocks: Option<usize>,
-) -> PyResult<DiffusionConfig> {
+/// The keyword arguments of both engines' `enable_diffusion(**options)`, the one place they are
+/// listed: each optional, `None` (or absent) takes the core's default (`tracers_per_species`:
+/// all particles).
+pub const OPTIONS: [&str; 5] = ["every", "points", "factor", "tracers_per_species", "blocks"];
+
+/// The configuration from `enable_diffusion`'s keyword arguments ([`OPTIONS`]); a name not in
+/// the list, a value that is not a non-negative integer, or a configuration the core refuses:
+/// ValueError naming the field.
+pub fn config_from(options: Option<&Bound<'_, PyDict>>) -> PyResult<DiffusionConfig> {
+    let mut given: [Option<u64>; 5] = [None; 5];
+    if let Some(options) = options {
+        for (key, value) in options.iter() {
+            let key: String = key.extract()?;
+            let Some(at) = OPTIONS.iter().position(|&name| name == key) else {
+                return Err(PyValueError::new_err(format!(
+                    "enable_diffusion: unknown option {key:?} (allowed: {})",
+                    OPTIONS.join(", ")
+                )));
+            };
+            if !value.is_none() {
+                given[at] = Some(value.extract::<u64>().map_err(|_| {
+                    PyValueError::new_err(format!("diffusion {key}: must be a non-negative integer, got {value}"))
+                })?);
+            }
+        }
+    }
     let d = DiffusionConfig::default();
+    let size = |v: Option<u64>, default: usize| v.map_or(default, |v| usize::try_from(v).unwrap_or(usize::MAX));
     let config = DiffusionConfig {
-        every: every.unwrap_or(d.every),
-        points: points.unwrap_or(d.points),
-        factor: factor.unwrap_or(d.factor),
-        tracers_per_species: tracers_per_species.unwrap_or(d.tracers_per_species),
-        blocks: blocks.unwrap_or(d.blocks),
+        every: given[0].unwrap_or(d.every),
+        points: size(given[1], d.points),
+        factor: size(given[2], d.factor),
+        tracers_per_species: size(given[3], d.tracers_per_species),
+        blocks: size(given[4], d.blocks),
     };
     config.validate().map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok(config)

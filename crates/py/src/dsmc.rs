@@ -126,18 +126,11 @@ impl PyDsmc {
         Ok((PyDsmc { inner }, metadata))
     }
 
-    /// Switches the self-diffusion measurement on from now (see deltamix_core::diffusion);
-    /// `None` takes the core's default (`tracers_per_species`: all particles).
-    #[pyo3(signature = (every=None, points=None, factor=None, tracers_per_species=None, blocks=None))]
-    fn enable_diffusion(
-        &mut self,
-        every: Option<u64>,
-        points: Option<usize>,
-        factor: Option<usize>,
-        tracers_per_species: Option<usize>,
-        blocks: Option<usize>,
-    ) -> PyResult<()> {
-        let config = crate::diffusion::config_from(every, points, factor, tracers_per_species, blocks)?;
+    /// Switches the self-diffusion measurement on from now (see deltamix_core::diffusion); the
+    /// keyword arguments are `crate::diffusion::OPTIONS`.
+    #[pyo3(signature = (**options))]
+    fn enable_diffusion(&mut self, options: Option<&Bound<'_, PyDict>>) -> PyResult<()> {
+        let config = crate::diffusion::config_from(options)?;
         self.inner.enable_diffusion(config).map_err(|e| PyValueError::new_err(e.to_string()))
     }
 

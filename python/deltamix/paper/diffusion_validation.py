@@ -38,6 +38,7 @@ import numpy as np
 
 from .._files import atomic_open
 from ..engines import md
+from ..engines.diffusion import PLATEAU_CORRELATION_TIMES
 from ..engines.md import enskog_collision_rates
 from ..system import System
 from ..theory.diffusion import diffusion_coefficients
@@ -50,11 +51,15 @@ __all__ = ["ElasticRun", "RUNS", "QUICK_RUNS", "YEH_HUMMER_XI", "TEMPERATURE", "
 YEH_HUMMER_XI = 2.837297
 #: The temperature of every run (m = σ = k = 1: D in units of σ (kT/m)^{1/2}).
 TEMPERATURE = 1.0
+MASS = 1.0
 #: Collisions per chunk between two checkpoints.
 CHUNK_COLLISIONS = 5_000_000
 #: The running Green–Kubo integral D(t) of the 2D table is read at these many mean free times.
 TAIL_TIMES = (10.0, 30.0, 100.0)
 SEED = 1
+#: D(L) is read off the running Green–Kubo integral at this many box relaxation times
+#: (:func:`box_relaxation_time`): the slowest box mode is then down to e^{-5}.
+READOUT_RELAXATION_TIMES = 5.0
 
 
 @dataclass(frozen=True)
@@ -71,19 +76,19 @@ class ElasticRun:
         return f"d{self.dim}_phi{self.phi:g}_N{self.particles}"
 
 
-#: Equal work per run (3·10⁷ collisions, ≈ 25 CPU s on one core of the shared machine): the
+#: Equal work per run (1.5·10⁷ collisions, ≈ 30 CPU s on the shared machine): the
 #: statistical error is then about the same at every size. Sphere sizes N = 250, 1000, 4000 (1/L in
 #: the ratio 1 : 0.63 : 0.40); disk sizes 100, 400, 1600 (L doubling).
 PHIS = (0.05, 0.1, 0.2, 0.3)
-RUNS: List[ElasticRun] = ([ElasticRun(3, phi, n, 30_000_000) for phi in PHIS for n in (250, 1000, 4000)]
-                          + [ElasticRun(2, phi, n, 30_000_000) for phi in PHIS for n in (100, 400, 1600)])
+RUNS: List[ElasticRun] = ([ElasticRun(3, phi, n, 15_000_000) for phi in PHIS for n in (250, 1000, 4000)]
+                          + [ElasticRun(2, phi, n, 15_000_000) for phi in PHIS for n in (100, 400, 1600)])
 #: A ten-times shorter version of the same table (≈ 1 min).
 QUICK_RUNS: List[ElasticRun] = [ElasticRun(r.dim, r.phi, r.particles, r.collisions // 10) for r in RUNS]
 
 
 def elastic_system(dim: int, phi: float) -> System:
     """One component of elastic (α = 1, Δ = 0) spheres or disks, m = σ = 1."""
-    return System([1.0], [1.0], [1.0], dim=dim, phi=phi, alpha=1.0, delta=0.0)
+    return System([MASS], [1.0], [1.0], dim=dim, phi=phi, alpha=1.0, delta=0.0)
 
 
 def mean_free_time(system: System) -> float:
@@ -132,6 +137,10 @@ def run_one(run: ElasticRun, folder: Path, *, log=None) -> dict:
         "D_green_kubo": float(result.extra["D_green_kubo"][0]),
         "D_green_kubo_err": float(result.extra["D_green_kubo_err"][0]),
         "running": running, "cpu_seconds_this_process": time.process_time() - started,
+        # The whole running Green–Kubo integral, for the read-out at the box's relaxation time.
+        "lag_time": [float(t) for t in measurement.lag_time],
+        "green_kubo": [float(v) for v in measurement.green_kubo[:, 0]],
+        "green_kubo_blocks": [[float(v) for v in row] for row in measurement.green_kubo_blocks[:, 0, :]],
     }
     with atomic_open(done) as handle:
         json.dump(record, handle, indent=1)
@@ -163,6 +172,35 @@ def tail_slope(dim: int, phi: float) -> float:
     return TEMPERATURE / (4.0 * math.pi * values["n"] * (values["D2"] + values["nu"]))
 
 
+def box_relaxation_time(dim: int, phi: float, box_length: float) -> float:
+    """``L²/(4π²(D+ν))``: the decay time of the periodic box's slowest shear (and tagged-particle)
+    mode, k = 2π/L, with the Enskog D and ν = η/(m n)."""
+    values = theory_of(dim, phi)
+    return box_length ** 2 / (4.0 * math.pi ** 2 * (values["D2"] + values["nu"]))
+
+
+def box_diffusion(record: dict) -> tuple:
+    """``(D, D_err, t)``: the running Green–Kubo integral at the read-out lag ``t``, the later of
+    the measurement's plateau lag (``τ ≥ 10 τ_v``, docs/diffusion.md) and
+    :data:`READOUT_RELAXATION_TIMES` box relaxation times (:func:`box_relaxation_time`, after
+    which the box's long-time tail has died out and D(t) is the periodic system's D(L)); the error
+    from the particle groups (it grows ∝ t: the read-out is as early as that allows). NaN if the
+    run is shorter."""
+    lags = np.asarray(record["lag_time"])
+    running = np.asarray(record["green_kubo"])
+    # τ_v(τ) = d·green_kubo(τ)/vacf(0), vacf(0) = d T/m.
+    tau_v = running * MASS / record["temperature"]
+    plateau = np.nonzero((tau_v > 0) & (lags >= PLATEAU_CORRELATION_TIMES * tau_v))[0]
+    t_box = READOUT_RELAXATION_TIMES * box_relaxation_time(record["dim"], record["phi"], record["box_length"])
+    k = int(np.searchsorted(lags, t_box))
+    if len(plateau):
+        k = max(k, int(plateau[0]))
+    if k >= len(lags) or not len(plateau):
+        return float("nan"), float("nan"), float("nan")
+    groups = np.asarray(record["green_kubo_blocks"][k])
+    return float(running[k]), float(np.std(groups, ddof=1) / math.sqrt(len(groups))), float(lags[k])
+
+
 def _line_fit(x: np.ndarray, y: np.ndarray, err: np.ndarray):
     """Weighted straight line y = a + b x: (a, a_err, b, b_err)."""
     w = 1.0 / err ** 2
@@ -172,65 +210,63 @@ def _line_fit(x: np.ndarray, y: np.ndarray, err: np.ndarray):
     return float(a), float(math.sqrt(cov[0, 0])), float(b), float(math.sqrt(cov[1, 1]))
 
 
+def _per_particle(record: dict) -> str:
+    """Collisions per particle C = 2 × pair collisions / N, as a table cell."""
+    return f"{2 * record['collisions'] / record['particles']:.3g}"
+
+
 def report(records: Sequence[dict]) -> str:
-    """The markdown tables of docs/validation.md from the runs' records."""
+    """The markdown tables of docs/validation.md from the runs' records. D(L) is
+    :func:`box_diffusion`'s; D/D_E is over the Enskog D at Sonine order 1 (``D⁰/χ``, the classical
+    Enskog value the published ratios use) and order 2."""
     lines: List[str] = []
-    by = {}
+    by: Dict[tuple, List[dict]] = {}
     for r in records:
         by.setdefault((r["dim"], r["phi"]), []).append(r)
-    lines.append("**Spheres (d = 3)**: D/D_E per N, order 1 (D_E = D⁰/χ) and order 2; D_∞ = D(L) + ξkT/(6πηL) per N "
-                 "(η Enskog); the weighted fit D(L) = D_∞ − b/L")
-    lines.append("")
-    lines.append("| φ | N | L/σ | D/D_E (order 1) | D/D_E (order 2) | ξkT/(6πηL)/D_E | D_∞/D_E (order 1) | "
-                 "fit D_∞/D_E (order 1) | fit slope b / predicted ξkT/(6πη) |")
-    lines.append("|---|---|---|---|---|---|---|---|---|")
-    for (dim, phi), runs in sorted(by.items()):
-        if dim != 3:
-            continue
-        th = theory_of(dim, phi)
-        runs = sorted(runs, key=lambda r: r["particles"])
-        L = np.array([r["box_length"] for r in runs])
-        D = np.array([r["D"] for r in runs])
-        err = np.array([r["D_err"] for r in runs])
-        fit = _line_fit(1.0 / L, D, err) if len(runs) >= 2 else None
-        predicted = YEH_HUMMER_XI * TEMPERATURE / (6.0 * math.pi * th["eta"])
-        for k, r in enumerate(runs):
-            correction = yeh_hummer_correction(r["box_length"], th["eta"])
-            fit_cells = ("", "")
-            if fit is not None and k == 0:
-                fit_cells = (f"{fit[0] / th['D1']:.4f} ± {fit[1] / th['D1']:.4f}",
-                             f"{-fit[2]:.3f} ± {fit[3]:.3f} / {predicted:.3f}")
-            lines.append(f"| {phi:g} | {r['particles']} | {r['box_length']:.2f} | {r['D'] / th['D1']:.4f} ± "
-                         f"{r['D_err'] / th['D1']:.4f} | {r['D'] / th['D2']:.4f} ± {r['D_err'] / th['D2']:.4f} | "
-                         f"{correction / th['D1']:.4f} | {(r['D'] + correction) / th['D1']:.4f} ± {r['D_err'] / th['D1']:.4f} | "
-                         f"{fit_cells[0]} | {fit_cells[1]} |")
-    lines.append("")
-    lines.append("**Disks (d = 2)**: D/D_E per N (MSD slope over the run's lags), the running Green–Kubo D(t)/D_E at "
-                 + ", ".join(f"{t:g}" for t in TAIL_TIMES) + " mean free times, and dD/d ln L (fit over N) against the "
-                 "mode-coupling kT/(4πmn(D+ν))")
-    lines.append("")
-    lines.append("| φ | N | L/σ | D/D_E (order 1) | D/D_E (order 2) | "
-                 + " | ".join(f"D({t:g} t_f)/D_E" for t in TAIL_TIMES) + " | dD/d ln L / D_E: MD | mode coupling |")
-    lines.append("|---|---|---|---|---|" + "---|" * len(TAIL_TIMES) + "---|---|")
-    for (dim, phi), runs in sorted(by.items()):
-        if dim != 2:
-            continue
-        th = theory_of(dim, phi)
-        runs = sorted(runs, key=lambda r: r["particles"])
-        L = np.array([r["box_length"] for r in runs])
-        D = np.array([r["D"] for r in runs])
-        err = np.array([r["D_err"] for r in runs])
-        fit = _line_fit(np.log(L), D, err) if len(runs) >= 2 else None
-        for k, r in enumerate(runs):
-            cells = []
-            for point in r["running"]:
-                cells.append("—" if point is None else f"{point['D'] / th['D1']:.3f} ± {point['D_err'] / th['D1']:.3f}")
-            slope_cells = ("", "")
-            if fit is not None and k == 0:
-                slope_cells = (f"{fit[2] / th['D1']:.3f} ± {fit[3] / th['D1']:.3f}", f"{tail_slope(dim, phi) / th['D1']:.3f}")
-            lines.append(f"| {phi:g} | {r['particles']} | {r['box_length']:.2f} | {r['D'] / th['D1']:.4f} ± "
-                         f"{r['D_err'] / th['D1']:.4f} | {r['D'] / th['D2']:.4f} ± {r['D_err'] / th['D2']:.4f} | "
-                         + " | ".join(cells) + f" | {slope_cells[0]} | {slope_cells[1]} |")
+    for dim in (3, 2):
+        if dim == 3:
+            lines.append("**Spheres (d = 3)**: D(L)/D_E per N; D_∞ = D(L) + ξkT/(6πηL) per N (η Enskog); the weighted "
+                         "fit D(L) = D_∞ − b/L over the sizes")
+            extra = "ξkT/(6πηL)/D_E | D_∞/D_E (order 1) | fit D_∞/D_E (order 1) | fit b / predicted ξkT/(6πη) |"
+        else:
+            lines.append("**Disks (d = 2)**: D(L)/D_E per N, and the fit D(L) = a + b ln L against the mode-coupling "
+                         "b = kT/(4πmn(D+ν))")
+            extra = "fit b/D_E: MD | mode coupling |"
+        lines.append("")
+        lines.append("| φ | N | L/σ | C | read at t/t_f | D(L)/D_E (order 1) | D(L)/D_E (order 2) | MSD-fit D/D_E (order 1) | "
+                     + extra)
+        lines.append("|---" * (8 + extra.count("|")) + "|")
+        for (d, phi), runs in sorted(by.items()):
+            if d != dim:
+                continue
+            th = theory_of(dim, phi)
+            runs = sorted(runs, key=lambda r: r["particles"])
+            read = [box_diffusion(r) for r in runs]
+            L = np.array([r["box_length"] for r in runs])
+            D = np.array([x[0] for x in read])
+            err = np.array([x[1] for x in read])
+            ok = np.isfinite(D) & np.isfinite(err) & (err > 0)
+            fit = None
+            if ok.sum() >= 2:
+                fit = _line_fit(1.0 / L[ok], D[ok], err[ok]) if dim == 3 else _line_fit(np.log(L[ok]), D[ok], err[ok])
+            for k, r in enumerate(runs):
+                value, error, t = read[k]
+                cells = [f"{phi:g}", str(r["particles"]), f"{r['box_length']:.2f}", _per_particle(r),
+                         f"{t / r['mean_free_time']:.0f}", f"{value / th['D1']:.4f} ± {error / th['D1']:.4f}",
+                         f"{value / th['D2']:.4f} ± {error / th['D2']:.4f}",
+                         f"{r['D'] / th['D1']:.3f} ± {r['D_err'] / th['D1']:.3f}"]
+                first = k == 0 and fit is not None
+                if dim == 3:
+                    correction = yeh_hummer_correction(r["box_length"], th["eta"])
+                    predicted = YEH_HUMMER_XI * TEMPERATURE / (6.0 * math.pi * th["eta"])
+                    cells += [f"{correction / th['D1']:.4f}", f"{(value + correction) / th['D1']:.4f} ± {error / th['D1']:.4f}",
+                              f"{fit[0] / th['D1']:.4f} ± {fit[1] / th['D1']:.4f}" if first else "",
+                              f"{-fit[2]:.3f} ± {fit[3]:.3f} / {predicted:.3f}" if first else ""]
+                else:
+                    cells += [f"{fit[2] / th['D1']:.3f} ± {fit[3] / th['D1']:.3f}" if first else "",
+                              f"{tail_slope(dim, phi) / th['D1']:.3f}" if first else ""]
+                lines.append("| " + " | ".join(cells) + " |")
+        lines.append("")
     return "\n".join(lines)
 
 
