@@ -45,7 +45,8 @@ from ..theory.diffusion import diffusion_coefficients
 from ..theory.viscosity import shear_viscosity
 
 __all__ = ["ElasticRun", "RUNS", "QUICK_RUNS", "YEH_HUMMER_XI", "TEMPERATURE", "elastic_system", "run_one",
-           "theory_of", "yeh_hummer_correction", "tail_slope", "report", "main"]
+           "theory_of", "speedy_ratio", "yeh_hummer_correction", "box_relaxation_time", "box_diffusion",
+           "tail_slope", "report", "main"]
 
 #: The Yeh–Hummer constant of a cubic periodic box (Yeh & Hummer, J. Phys. Chem. B 108, 15873 (2004)).
 YEH_HUMMER_XI = 2.837297
@@ -159,6 +160,16 @@ def theory_of(dim: int, phi: float) -> Dict[str, float]:
             "n": float(system.number_density)}
 
 
+def speedy_ratio(phi: float) -> float:
+    """The published MD self-diffusion coefficient of hard spheres over the dilute first-Sonine
+    value ``D⁰ = (3/(8nσ²))(kT/πm)^{1/2}``: Speedy's fit to the simulation data of his time,
+    ``D/D⁰ = (1 − n/1.09)(1 + n²(0.4 − 0.83 n²))``, ``n = ρσ³ = 6φ/π`` (R. J. Speedy, Mol. Phys.
+    62, 509 (1987); that paper, its ``n`` and ``D⁰`` were looked up, the fit's coefficients are
+    recalled: docs/validation.md says so)."""
+    n = 6.0 * phi / math.pi
+    return (1.0 - n / 1.09) * (1.0 + n * n * (0.4 - 0.83 * n * n))
+
+
 def yeh_hummer_correction(box_length: float, eta: float) -> float:
     """``ξ k T/(6π η L)``, what a cubic periodic box of side L takes off D (d = 3)."""
     return YEH_HUMMER_XI * TEMPERATURE / (6.0 * math.pi * eta * box_length)
@@ -179,26 +190,33 @@ def box_relaxation_time(dim: int, phi: float, box_length: float) -> float:
     return box_length ** 2 / (4.0 * math.pi ** 2 * (values["D2"] + values["nu"]))
 
 
-def box_diffusion(record: dict) -> tuple:
-    """``(D, D_err, t)``: the running Green–Kubo integral at the read-out lag ``t``, the later of
-    the measurement's plateau lag (``τ ≥ 10 τ_v``, docs/diffusion.md) and
-    :data:`READOUT_RELAXATION_TIMES` box relaxation times (:func:`box_relaxation_time`, after
-    which the box's long-time tail has died out and D(t) is the periodic system's D(L)); the error
-    from the particle groups (it grows ∝ t: the read-out is as early as that allows). NaN if the
-    run is shorter."""
+def readout_time(record: dict) -> float:
+    """The read-out lag of one run: the later of the measurement's plateau lag (``τ ≥ 10 τ_v``,
+    docs/diffusion.md) and :data:`READOUT_RELAXATION_TIMES` box relaxation times
+    (:func:`box_relaxation_time`, after which the box's long-time tail has died out and D(t) is
+    the periodic system's D(L)). NaN if the run never reaches its plateau."""
     lags = np.asarray(record["lag_time"])
-    running = np.asarray(record["green_kubo"])
     # τ_v(τ) = d·green_kubo(τ)/vacf(0), vacf(0) = d T/m.
-    tau_v = running * MASS / record["temperature"]
+    tau_v = np.asarray(record["green_kubo"]) * MASS / record["temperature"]
     plateau = np.nonzero((tau_v > 0) & (lags >= PLATEAU_CORRELATION_TIMES * tau_v))[0]
+    if not len(plateau):
+        return float("nan")
     t_box = READOUT_RELAXATION_TIMES * box_relaxation_time(record["dim"], record["phi"], record["box_length"])
-    k = int(np.searchsorted(lags, t_box))
-    if len(plateau):
-        k = max(k, int(plateau[0]))
-    if k >= len(lags) or not len(plateau):
+    return max(float(lags[plateau[0]]), t_box)
+
+
+def box_diffusion(record: dict, t_read: Optional[float] = None) -> tuple:
+    """``(D, D_err, t)``: the running Green–Kubo integral at the first lag ``t ≥ t_read``
+    (default :func:`readout_time`), the error from the particle groups (it grows ∝ t: the
+    read-out is as early as the box allows). NaN if the run is shorter."""
+    if t_read is None:
+        t_read = readout_time(record)
+    lags = np.asarray(record["lag_time"])
+    k = int(np.searchsorted(lags, t_read)) if math.isfinite(t_read) else len(lags)
+    if k >= len(lags):
         return float("nan"), float("nan"), float("nan")
     groups = np.asarray(record["green_kubo_blocks"][k])
-    return float(running[k]), float(np.std(groups, ddof=1) / math.sqrt(len(groups))), float(lags[k])
+    return float(record["green_kubo"][k]), float(np.std(groups, ddof=1) / math.sqrt(len(groups))), float(lags[k])
 
 
 def _line_fit(x: np.ndarray, y: np.ndarray, err: np.ndarray):
@@ -225,9 +243,11 @@ def report(records: Sequence[dict]) -> str:
         by.setdefault((r["dim"], r["phi"]), []).append(r)
     for dim in (3, 2):
         if dim == 3:
-            lines.append("**Spheres (d = 3)**: D(L)/D_E per N; D_∞ = D(L) + ξkT/(6πηL) per N (η Enskog); the weighted "
+            lines.append("**Spheres (d = 3)**: D(L)/D_E per N (the running Green–Kubo integral at one lag for all N "
+                         "of a φ: the largest box's read-out time); D_∞ = D(L) + ξkT/(6πηL) per N (η Enskog); the weighted "
                          "fit D(L) = D_∞ − b/L over the sizes")
-            extra = "ξkT/(6πηL)/D_E | D_∞/D_E (order 1) | fit D_∞/D_E (order 1) | fit b / predicted ξkT/(6πη) |"
+            extra = ("ξkT/(6πηL)/D_E | D_∞/D_E (order 1) | fit D_∞/D_E (order 1) | fit b / predicted ξkT/(6πη) | "
+                     "Speedy 1987 D/D_E |")
         else:
             lines.append("**Disks (d = 2)**: D(L)/D_E per N, and the fit D(L) = a + b ln L against the mode-coupling "
                          "b = kT/(4πmn(D+ν))")
@@ -241,7 +261,9 @@ def report(records: Sequence[dict]) -> str:
                 continue
             th = theory_of(dim, phi)
             runs = sorted(runs, key=lambda r: r["particles"])
-            read = [box_diffusion(r) for r in runs]
+            # Every size at the same lag, the largest box's read-out: relaxed in every box.
+            common = max(readout_time(r) for r in runs)
+            read = [box_diffusion(r, common) for r in runs]
             L = np.array([r["box_length"] for r in runs])
             D = np.array([x[0] for x in read])
             err = np.array([x[1] for x in read])
@@ -261,7 +283,8 @@ def report(records: Sequence[dict]) -> str:
                     predicted = YEH_HUMMER_XI * TEMPERATURE / (6.0 * math.pi * th["eta"])
                     cells += [f"{correction / th['D1']:.4f}", f"{(value + correction) / th['D1']:.4f} ± {error / th['D1']:.4f}",
                               f"{fit[0] / th['D1']:.4f} ± {fit[1] / th['D1']:.4f}" if first else "",
-                              f"{-fit[2]:.3f} ± {fit[3]:.3f} / {predicted:.3f}" if first else ""]
+                              f"{-fit[2]:.3f} ± {fit[3]:.3f} / {predicted:.3f}" if first else "",
+                              f"{speedy_ratio(phi) / th['D_star1']:.3f}" if k == 0 else ""]
                 else:
                     cells += [f"{fit[2] / th['D1']:.3f} ± {fit[3] / th['D1']:.3f}" if first else "",
                               f"{tail_slope(dim, phi) / th['D1']:.3f}" if first else ""]
