@@ -47,18 +47,24 @@ def test_box_diffusion_reads_the_running_integral_at_the_first_lag_past_the_read
 
 @pytest.mark.validation
 def test_elastic_spheres_at_phi_02_agree_with_the_published_md_diffusion(tmp_path):
-    """Hard spheres at φ = 0.2 (N = 1000, 5·10⁶ collisions, seed 1): the MD D, corrected to the
-    infinite system with Yeh–Hummer (Enskog η), lies above the Enskog D_E by more than 4 standard
-    errors (the correlated-collision enhancement) and within 4 standard errors plus 2 % of
-    Speedy's published fit (Mol. Phys. 62, 509 (1987)); the 2 % allow for the fit's own precision,
-    which is not at hand (its coefficients are recalled, docs/validation.md), and were fixed
-    before this run was made."""
-    run = validation.ElasticRun(3, 0.2, 1000, 5_000_000)
-    record = validation.run_one(run, tmp_path)
+    """Hard spheres at φ = 0.2 (N = 250 and 1000, 5·10⁶ collisions each, seed 1): D(L) extrapolated
+    to the infinite system by the straight line in 1/L through both sizes lies above the Enskog
+    D_E by more than 4 standard errors (the correlated-collision enhancement) and within 4
+    standard errors plus 2 % of Speedy's published fit (Mol. Phys. 62, 509 (1987)); the 2 % allow
+    for the fit's own precision, which is not at hand (its coefficients are recalled,
+    docs/validation.md), and were fixed before this run was made. (The Yeh–Hummer correction with
+    the Enskog η overshoots at these densities, docs/validation.md: the extrapolation over sizes
+    is the measured one.)"""
+    records = [validation.run_one(validation.ElasticRun(3, 0.2, n, 5_000_000), tmp_path) for n in (250, 1000)]
     theory = validation.theory_of(3, 0.2)
-    value, error, _ = validation.box_diffusion(record)
-    corrected = value + validation.yeh_hummer_correction(record["box_length"], theory["eta"])
-    ratio, ratio_err = corrected / theory["D1"], error / theory["D1"]
+    common = max(validation.readout_time(r) for r in records)
+    (d_small, e_small, _), (d_large, e_large, _) = (validation.box_diffusion(r, common) for r in records)
+    x_small, x_large = (1.0 / r["box_length"] for r in records)
+    # The line through both points at 1/L = 0, and its error from the two runs' independent errors.
+    w = x_small / (x_small - x_large)
+    infinite = d_large * w - d_small * (w - 1.0)
+    error = math.hypot(e_large * w, e_small * (w - 1.0))
+    ratio, ratio_err = infinite / theory["D1"], error / theory["D1"]
     published = validation.speedy_ratio(0.2) / theory["D_star1"]
     assert ratio - 1.0 > 4 * ratio_err
     assert abs(ratio - published) < 4 * ratio_err + 0.02 * published
