@@ -249,9 +249,11 @@ def report(records: Sequence[dict]) -> str:
             extra = ("ξkT/(6πηL)/D_E | D_∞/D_E (order 1) | fit D_∞/D_E (order 1) | fit b / predicted ξkT/(6πη) | "
                      "Speedy 1987 D/D_E |")
         else:
-            lines.append("**Disks (d = 2)**: D(L)/D_E per N, and the fit D(L) = a + b ln L against the mode-coupling "
-                         "b = kT/(4πmn(D+ν))")
-            extra = "fit b/D_E: MD | mode coupling |"
+            lines.append("**Disks (d = 2)**: D(L)/D_E per N (read as for spheres), the running Green–Kubo integral "
+                         "D(t)/D_E at " + ", ".join(f"{t:g}" for t in TAIL_TIMES) + " mean free times t_f (the long-time "
+                         "tail: equal at short t, a small box saturating first), and the fit D(L) = a + b ln L against "
+                         "the mode-coupling b = kT/(4πmn(D+ν))")
+            extra = (" | ".join(f"D({t:g} t_f)/D_E" for t in TAIL_TIMES) + " | fit b/D_E: MD | mode coupling |")
         lines.append("")
         lines.append("| φ | N | L/σ | C | read at t/t_f | D(L)/D_E (order 1) | D(L)/D_E (order 2) | MSD-fit D/D_E (order 1) | "
                      + extra)
@@ -286,6 +288,8 @@ def report(records: Sequence[dict]) -> str:
                               f"{-fit[2]:.3f} ± {fit[3]:.3f} / {predicted:.3f}" if first else "",
                               f"{speedy_ratio(phi) / th['D_star1']:.3f}" if k == 0 else ""]
                 else:
+                    cells += ["—" if p is None else f"{p['D'] / th['D1']:.3f} ± {p['D_err'] / th['D1']:.3f}"
+                              for p in r["running"]]
                     cells += [f"{fit[2] / th['D1']:.3f} ± {fit[3] / th['D1']:.3f}" if first else "",
                               f"{tail_slope(dim, phi) / th['D1']:.3f}" if first else ""]
                 lines.append("| " + " | ".join(cells) + " |")
