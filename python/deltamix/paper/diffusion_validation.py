@@ -7,16 +7,19 @@ against Enskog").
 Runs one seeded MD run per (d, φ, N) of :data:`RUNS` (every particle tagged, T = 1, m = σ = 1),
 each in chunks with a checkpoint after every chunk (``DIR/<run>.ckpt``; an interrupted run
 resumes from it) and its result in ``DIR/<run>.json`` once done (a finished run is not rerun),
-then prints the markdown tables of docs/validation.md:
+then prints the markdown tables of docs/validation.md. D(L), the D of the periodic box, is the
+running Green–Kubo integral read at one lag for all sizes of a φ (:func:`box_diffusion`, at the
+largest box's :func:`readout_time`); D_E is the Enskog value (Sonine order 1 = the classical
+``D⁰/χ``, and order 2).
 
-* **d = 3**: D/D_E (D_E the Enskog value, Sonine order 1 = the classical ``D⁰/χ``, and order 2)
-  per size, the Yeh–Hummer correction ``D_∞ = D(L) + ξ k T/(6π η L)`` (ξ = 2.837297, η the Enskog
-  shear viscosity, :func:`deltamix.theory.viscosity.shear_viscosity`) applied to each size, and
-  the straight-line fit of D(L) against 1/L with its measured and predicted slope.
-* **d = 2**: D/D_E per size (no finite limit exists: the velocity autocorrelation's long-time tail
-  ``⟨v(0)·v(t)⟩ ≈ (kT/m)/(n·4π(D+ν)t)`` makes D grow like ln t until the box's slowest shear mode
-  has decayed, so D(L) grows like ln L), the running Green–Kubo integral D(t) at a few times, and
-  the measured slope dD/d ln L against the mode-coupling value ``kT/(4π m n (D+ν))`` (D, ν = η/(m n)
+* **d = 3**: D(L)/D_E per size, the Yeh–Hummer correction ``D_∞ = D(L) + ξ k T/(6π η L)``
+  (ξ = 2.837297, η the Enskog shear viscosity, :func:`deltamix.theory.viscosity.shear_viscosity`)
+  applied to each size, and the weighted straight-line fit of D(L) against 1/L with its measured
+  and predicted slope; Speedy's published fit beside (:func:`speedy_ratio`).
+* **d = 2**: D(L)/D_E per size (no finite limit exists: the velocity autocorrelation's long-time
+  tail ``⟨v(0)·v(t)⟩ ≈ (kT/m)/(n·4π(D+ν)t)`` makes D grow like ln t until the box's slowest shear
+  mode has decayed, so D(L) grows like ln L), the running Green–Kubo integral D(t) at a few times,
+  and the fitted dD/d ln L against the mode-coupling value ``kT/(4π m n (D+ν))`` (D, ν = η/(m n)
   from Enskog theory).
 
 The published MD ratios are set beside these in docs/validation.md (which of them were looked
@@ -83,7 +86,7 @@ class ElasticRun:
 PHIS = (0.05, 0.1, 0.2, 0.3)
 RUNS: List[ElasticRun] = ([ElasticRun(3, phi, n, 15_000_000) for phi in PHIS for n in (250, 1000, 4000)]
                           + [ElasticRun(2, phi, n, 15_000_000) for phi in PHIS for n in (100, 400, 1600)])
-#: A ten-times shorter version of the same table (≈ 1 min).
+#: A ten-times shorter version of the same table (≈ 1 CPU min).
 QUICK_RUNS: List[ElasticRun] = [ElasticRun(r.dim, r.phi, r.particles, r.collisions // 10) for r in RUNS]
 
 
@@ -300,7 +303,7 @@ def report(records: Sequence[dict]) -> str:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="results/diffusion_validation", help="folder of the runs' checkpoints and results")
-    parser.add_argument("--quick", action="store_true", help="ten times shorter runs (≈ 1 min)")
+    parser.add_argument("--quick", action="store_true", help="ten times shorter runs (≈ 1 CPU min)")
     parser.add_argument("--dim", type=int, choices=(2, 3), help="only this dimension's runs")
     parser.add_argument("--report-only", action="store_true", help="tabulate the finished runs, run nothing")
     args = parser.parse_args(argv)
