@@ -336,7 +336,10 @@ fn pushed_positions<const D: usize>(
     let mut sorted_species: Vec<u32> = Vec::with_capacity(n);
     let mut moved = vec![false; n];
     let mut sorted_moved = vec![false; n];
-    let mut dirty = vec![true; cells];
+    let mut dirty = vec![false; cells];
+    let mut visit = vec![true; cells];
+    let mut coord = [0usize; D];
+    let mut around = [0usize; 27];
     let cell_of_sorted = |x: &[f64; D]| {
         let mut index = 0usize;
         for k in (0..D).rev() {
@@ -396,18 +399,33 @@ fn pushed_positions<const D: usize>(
             // neighbourhoods of dirty cells (holding a particle moved in the previous sweep;
             // every cell in a step's first sweep) are visited: a pair of particles neither of
             // which moved since it was last checked cannot overlap now.
-            dirty.iter_mut().for_each(|x| *x = sweeps == 1);
-            for p in 0..n {
-                if moved[p] {
-                    dirty[cell_of_sorted(&pos[p])] = true;
+            // A cell is visited when one of its 3^d neighbours (itself included) is dirty:
+            // marked from the dirty cells outwards (few after the first sweeps) rather than
+            // asked of every cell's neighbourhood (3^d·d index divisions per cell per sweep).
+            visit.iter_mut().for_each(|x| *x = sweeps == 1);
+            if sweeps > 1 {
+                for p in 0..n {
+                    if moved[p] {
+                        let c = cell_of_sorted(&pos[p]);
+                        if !dirty[c] {
+                            dirty[c] = true;
+                            let mut rest = c;
+                            for k in 0..D {
+                                coord[k] = rest % grid_n;
+                                rest /= grid_n;
+                            }
+                            for &index in neighbourhood::<D>(&coord, grid_n, &mut around) {
+                                visit[index] = true;
+                            }
+                        }
+                    }
                 }
+                dirty.iter_mut().for_each(|x| *x = false);
             }
             moved.iter_mut().for_each(|x| *x = false);
             let mut overlaps = 0u64;
-            let mut coord = [0usize; D];
-            let mut around = [0usize; 27];
             for c in 0..cells {
-                if start[c] == start[c + 1] {
+                if start[c] == start[c + 1] || !visit[c] {
                     continue;
                 }
                 let mut rest = c;
@@ -415,23 +433,7 @@ fn pushed_positions<const D: usize>(
                     coord[k] = rest % grid_n;
                     rest /= grid_n;
                 }
-                let mut any_dirty = false;
-                for (code, slot) in around.iter_mut().enumerate().take(3usize.pow(D as u32)) {
-                    let mut rest = code;
-                    let mut index = 0usize;
-                    let mut stride = 1usize;
-                    for &cc in coord.iter() {
-                        let offset = (rest % 3) as isize - 1;
-                        rest /= 3;
-                        index += (cc as isize + offset).rem_euclid(grid_n as isize) as usize * stride;
-                        stride *= grid_n;
-                    }
-                    *slot = index;
-                    any_dirty |= dirty[index];
-                }
-                if !any_dirty {
-                    continue;
-                }
+                neighbourhood::<D>(&coord, grid_n, &mut around);
                 for p in start[c] as usize..start[c + 1] as usize {
                     let sp = species[p] as usize * s;
                     for &index in &around[..3usize.pow(D as u32)] {
@@ -470,6 +472,26 @@ fn pushed_positions<const D: usize>(
             progress(Stage::Placing, 1.0 - (overlaps as f64).ln_1p() / (first_overlaps as f64).ln_1p().max(1.0));
     }
     Ok((pos, sweeps))
+}
+
+/// The `3^d` cells around `coord` (itself included, periodic) on a grid of `grid_n ≥ 3` cells
+/// per side, in the order of the offsets `(code / 3^k) % 3 − 1` of `code = 0, 1, …` (the
+/// order of the pushed start's Gauss–Seidel sweep, which fixes its result).
+fn neighbourhood<'a, const D: usize>(coord: &[usize; D], grid_n: usize, around: &'a mut [usize; 27]) -> &'a [usize] {
+    let wrapped: [[usize; 3]; D] = std::array::from_fn(|k| [(coord[k] + grid_n - 1) % grid_n, coord[k], (coord[k] + 1) % grid_n]);
+    let count = 3usize.pow(D as u32);
+    for (code, slot) in around.iter_mut().enumerate().take(count) {
+        let mut rest = code;
+        let mut index = 0usize;
+        let mut stride = 1usize;
+        for w in wrapped.iter() {
+            index += w[rest % 3] * stride;
+            rest /= 3;
+            stride *= grid_n;
+        }
+        *slot = index;
+    }
+    &around[..count]
 }
 
 /// Assembles an engine around placed particles (used by the initial-state builder); takes
