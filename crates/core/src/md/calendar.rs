@@ -53,7 +53,8 @@ struct Pending {
 }
 
 /// Mean keys per bucket width: the width is `WIDTH_EVENTS · (mean key ahead)/N`, and the ring
-/// has `2^⌈log₂ N⌉/8` buckets, so it spans about twice the mean key ahead. Fewer, fuller
+/// has about N/8 buckets ([`ring_buckets`]), so it spans about twice the mean key ahead (1.4–2.8
+/// times, with the rounding to a power of two). Fewer, fuller
 /// buckets keep the ring in cache (+30% at N = 10⁵ against one bucket per particle).
 const WIDTH_EVENTS: f64 = 16.0;
 const PARTICLES_PER_BUCKET: usize = 8;
@@ -62,6 +63,16 @@ const PARTICLES_PER_BUCKET: usize = 8;
 /// spill list. A bucket holds 16–32 entries (live and superseded) when it comes up; more
 /// than 32 in at most 15% of the buckets (dense spheres).
 const SLOTS_PER_BUCKET: usize = 32;
+
+/// Buckets of the ring for `n` particles: `n/PARTICLES_PER_BUCKET` rounded to the nearest power
+/// of two (at least 64), so the ring's slots take 23–45 bytes per particle (rounded up, as
+/// before, they took 32–64: 54 at N = 10⁷, 27 now). The ring's size changes no event order.
+fn ring_buckets(n: usize) -> usize {
+    let exact = (n / PARTICLES_PER_BUCKET).max(1);
+    let up = exact.next_power_of_two();
+    let nearest = if up / 2 > 0 && (exact as f64) < (up as f64) / std::f64::consts::SQRT_2 { up / 2 } else { up };
+    nearest.max(64)
+}
 
 #[derive(Clone, Debug)]
 pub(crate) struct Calendar {
@@ -112,7 +123,7 @@ impl Calendar {
     /// A calendar with particle `p`'s event at `times[p]` (times ≥ 0; infinite: no event).
     pub fn new(times: &[f64]) -> Self {
         let n = times.len();
-        let buckets = (n.next_power_of_two() / PARTICLES_PER_BUCKET).max(64);
+        let buckets = ring_buckets(n);
         let mut records = huge_page_vec(n);
         records.resize(n, Record { time: f64::INFINITY, stamp: 0 });
         let mut calendar = Calendar {

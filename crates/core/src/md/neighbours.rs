@@ -13,8 +13,8 @@
 //! rebuilds again (their spheres no longer overlap), and a rebuild changes no trajectory, so
 //! no counter moves and every stored prediction stays valid.
 //!
-//! Lists live in one flat array, `capacity` slots per particle; a list that overflows doubles
-//! every list's capacity (rare: capacities settle after the first rebuilds).
+//! Lists live in one flat array, `capacity` slots per particle; a list that overflows grows
+//! every list's capacity by half (rare: capacities settle after the first rebuilds).
 
 use crate::util::{huge_page_filled, NONE};
 
@@ -107,11 +107,13 @@ impl<const D: usize> NeighbourLists<D> {
         self.len[p] -= 1;
     }
 
-    /// Doubles every list's capacity, in place (the array grown, then the blocks moved up
-    /// from the last): no second copy of the lists at the peak.
+    /// Grows every list's capacity by half (rounded up to a multiple of 8 slots: 16, 24, 40,
+    /// …), in place (the array grown, then the blocks moved up from the last): no second copy
+    /// of the lists at the peak. By half, not doubled: spheres at φ = 0.45 list ~10 and at most
+    /// ~20 neighbours, so 24 slots hold them where doubling made 32 (32 bytes per particle).
     fn grow(&mut self) {
         let old = self.capacity;
-        let capacity = 2 * old;
+        let capacity = (old + old / 2).div_ceil(8) * 8;
         let n = self.len.len();
         self.entries.resize(capacity * n, NONE);
         for p in (1..n).rev() {
