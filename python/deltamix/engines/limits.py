@@ -24,8 +24,8 @@ MAX_COLLISIONS = 2**63 - 1
 
 #: The measured growth of the peak per added particle (bytes; bench/peak_memory.py, 10⁴ → 10⁶
 #: particles, 2026-12-18): DSMC the paper's Case I; MD its densest default cases, disks at
-#: φ = 0.6 (cells) and spheres at φ = 0.45 (neighbour lists of 32 slots: the largest).
-MEASURED_BYTES_PER_PARTICLE = {("dsmc", 2): 20, ("dsmc", 3): 28, ("md", 2): 351, ("md", 3): 395}
+#: φ = 0.6 (cells) and spheres at φ = 0.45 (neighbour lists of 24 slots: the largest).
+MEASURED_BYTES_PER_PARTICLE = {("dsmc", 2): 20, ("dsmc", 3): 28, ("md", 2): 224, ("md", 3): 347}
 
 #: Bytes per particle, by engine and dimension: the measured growth with a margin of 15 %
 #: (sizes of the calendar's and the lists' arrays move in powers of two with N).

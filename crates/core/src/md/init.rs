@@ -478,18 +478,24 @@ fn pushed_positions<const D: usize>(
 /// per side, in the order of the offsets `(code / 3^k) % 3 − 1` of `code = 0, 1, …` (the
 /// order of the pushed start's Gauss–Seidel sweep, which fixes its result).
 fn neighbourhood<'a, const D: usize>(coord: &[usize; D], grid_n: usize, around: &'a mut [usize; 27]) -> &'a [usize] {
-    let wrapped: [[usize; 3]; D] = std::array::from_fn(|k| [(coord[k] + grid_n - 1) % grid_n, coord[k], (coord[k] + 1) % grid_n]);
-    let count = 3usize.pow(D as u32);
-    for (code, slot) in around.iter_mut().enumerate().take(count) {
-        let mut rest = code;
-        let mut index = 0usize;
-        let mut stride = 1usize;
-        for w in wrapped.iter() {
-            index += w[rest % 3] * stride;
-            rest /= 3;
-            stride *= grid_n;
+    // Built from the last dimension inwards, each new dimension the fastest-varying, so that
+    // dimension 0 varies fastest (no division per cell and offset).
+    let strides: [usize; D] = std::array::from_fn(|k| grid_n.pow(k as u32));
+    let wrapped = |k: usize| [(coord[k] + grid_n - 1) % grid_n, coord[k], (coord[k] + 1) % grid_n];
+    let mut count = 3;
+    let last = wrapped(D - 1);
+    for o in 0..3 {
+        around[o] = last[o] * strides[D - 1];
+    }
+    for k in (0..D - 1).rev() {
+        let w = wrapped(k);
+        for i in (0..count).rev() {
+            let base = around[i];
+            for o in 0..3 {
+                around[3 * i + o] = base + w[o] * strides[k];
+            }
         }
-        *slot = index;
+        count *= 3;
     }
     &around[..count]
 }
