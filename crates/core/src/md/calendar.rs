@@ -412,6 +412,22 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
+    /// The ring has a power of two of buckets within a factor √2 of N/8 (at least 64): its
+    /// slots never take more than 45 bytes per particle.
+    #[test]
+    fn ring_buckets_are_the_nearest_power_of_two() {
+        for n in [1usize, 100, 511, 1000, 13_500, 100_000, 1_000_000, 1_048_576, 1_500_000, 10_000_000] {
+            let buckets = ring_buckets(n);
+            assert!(buckets.is_power_of_two() && buckets >= 64, "{n}: {buckets}");
+            let exact = n as f64 / PARTICLES_PER_BUCKET as f64;
+            if buckets > 64 {
+                assert!(buckets as f64 <= exact * std::f64::consts::SQRT_2 && buckets as f64 >= exact / std::f64::consts::SQRT_2, "{n}: {buckets}");
+            }
+            let bytes = (buckets * SLOTS_PER_BUCKET * std::mem::size_of::<Pending>()) as f64 / n as f64;
+            assert!(n < 10_000 || bytes <= 45.3, "{n}: {bytes} bytes per particle");
+        }
+    }
+
     /// Pops `steps` events, checking each against a brute-force minimum, under updates that,
     /// like the engine's, never go before the current time: ties (a fraction `ties` of the
     /// updates on a grid of spacing `tie_step`), far keys (overflow), infinite keys, and a
