@@ -46,3 +46,14 @@ def test_bench_md_vs_edmd_rejects_a_directory_without_edmd(tmp_path):
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "--edmd" in lines[0] and "mdSingle.c" in lines[0], result.stderr
+
+
+@pytest.mark.parametrize("args, field", [(["--systems", "3:0.7"], "--systems"), (["--systems", "two"], "--systems"),
+                                         (["--repeats", "0"], "--repeats")])
+def test_bench_md_vs_edmd_whole_rejects_out_of_range_input(tmp_path, args, field):
+    result = subprocess.run([sys.executable, str(BENCH / "bench_md_vs_edmd_whole.py"), "--edmd", str(fake_edmd(tmp_path / "EDMD")),
+                             *args], capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0], result.stderr
+    assert result.stdout == ""
