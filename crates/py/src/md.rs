@@ -82,6 +82,7 @@ fn config_dict<'py>(py: Python<'py>, c: &MdConfig, with_particles: bool) -> PyRe
         Neighbours::Lists { shell } => Some(shell),
     };
     d.set_item("neighbour_shell", shell)?;
+    d.set_item("shear_rate", c.shear_rate)?;
     Ok(d)
 }
 
@@ -96,7 +97,8 @@ impl MdSimulation {
     #[pyo3(signature = (dim, masses, diameters, fractions, phi, alpha, delta, chi, particles, seed=None, temperature=None,
                         sample_interval=None, placement=None, melt_collisions_per_particle=None, gr_every=None,
                         gr_range=None, gr_bins=None, cells_per_particle=None, neighbour_shell=None, position_every=None,
-                        melt_cap_collisions_per_particle=None, progress=None, sample_every_collisions=None))]
+                        melt_cap_collisions_per_particle=None, progress=None, sample_every_collisions=None,
+                        shear_rate=None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -123,6 +125,7 @@ impl MdSimulation {
         melt_cap_collisions_per_particle: Option<f64>,
         progress: Option<Py<PyAny>>,
         sample_every_collisions: Option<u64>,
+        shear_rate: Option<f64>,
     ) -> PyResult<Self> {
         let mixture = Mixture::new(dim, masses, diameters, fractions, phi, alpha, delta, chi)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
@@ -143,6 +146,7 @@ impl MdSimulation {
             position_every: position_every.unwrap_or(defaults.position_every),
             cells: cells_from(cells_per_particle)?,
             neighbours: neighbours_from(neighbour_shell)?,
+            shear_rate: shear_rate.unwrap_or(defaults.shear_rate),
         };
         // `progress(stage, fraction)` is called (with the GIL) when the stage changes or a
         // further percent of it is done; its errors are ignored (a display must not stop a run).
@@ -263,6 +267,39 @@ impl MdSimulation {
     #[getter]
     fn kinetic_energy(&self) -> f64 {
         self.engine.kinetic_energy()
+    }
+
+    /// The shear rate of the Lees–Edwards boundaries (0: unsheared).
+    #[getter]
+    fn shear_rate(&self) -> f64 {
+        self.engine.shear_rate()
+    }
+    /// The x offset δ ∈ [0, L) of the periodic images one box up in y (0 unsheared).
+    #[getter]
+    fn shear_offset(&self) -> f64 {
+        self.engine.shear_offset()
+    }
+
+    /// Σ m V with the peculiar velocities V = v − a (y − L/2) e_x, shape (d,) (conserved
+    /// under shear; the momentum unsheared).
+    fn peculiar_momentum<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        Array1::from_vec(self.engine.peculiar_momentum()).into_pyarray(py)
+    }
+
+    /// The pressure tensor of every sampling window of a sheared run (None unsheared): dict of
+    /// `kinetic` and `collisional` (n, d, d), in the system's units of pressure, and `duration`
+    /// (n,), each window's length.
+    fn stress_series<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(series) = self.engine.stress_series() else { return Ok(None) };
+        let dim = self.engine.dim();
+        let n = series.duration.len();
+        let d = PyDict::new(py);
+        for (key, data) in [("kinetic", &series.kinetic), ("collisional", &series.collisional)] {
+            let table: Bound<'py, PyArray3<f64>> = Array3::from_shape_vec((n, dim, dim), data.clone()).expect("shape").into_pyarray(py);
+            d.set_item(key, table)?;
+        }
+        d.set_item("duration", Array1::from_vec(series.duration.clone()).into_pyarray(py))?;
+        Ok(Some(d))
     }
 
     /// Run parameters as a dict (what `new` was given besides the system; `None` where the

@@ -1,6 +1,6 @@
 """``deltamix md SYSTEM.toml --particles N --collisions-per-particle C [--seed S] [--json]
 [--snapshots FILE.gsd [--snapshot-every C]] [--checkpoint FILE] [--resume FILE] [--gij FILE.csv]
-[--msd FILE.csv] [--vacf FILE.csv] [--melt-collisions-per-particle C]``: an event-driven MD run (:mod:`deltamix.engines.md`), its steady averages as a table or one JSON
+[--msd FILE.csv] [--vacf FILE.csv] [--melt-collisions-per-particle C] [--shear-rate A]``: an event-driven MD run (:mod:`deltamix.engines.md`), its steady averages as a table or one JSON
 object."""
 
 from __future__ import annotations
@@ -35,6 +35,9 @@ def add_command(commands) -> None:
     parser.add_argument("--melt-collisions-per-particle", metavar="C", type=_non_negative_float,
                         help="melt a dense start for exactly C elastic collisions per particle "
                              "(default: until the fluid is there, measured)")
+    parser.add_argument("--shear-rate", metavar="A", type=_non_negative_float,
+                        help="uniform shear flow at rate A (1/time; u_x = A (y - L/2), Lees-Edwards boundaries; "
+                             "default 0: unsheared); the result gains the pressure tensor and eta = -P_xy/A")
     parser.set_defaults(handler=command_md)
 
 
@@ -76,6 +79,13 @@ def _table(result: SimulationResult) -> str:
     if system.species == 2:
         lines.append(f"  T_1/T_2       = {value('T_ratio')}")
     lines.append(f"  Z = P/(nT)    = {value('compressibility_factor')}")
+    if "shear_rate" in extra:
+        eta = "null" if extra["eta"] is None else f"{extra['eta']:.6g} ± {extra['eta_err']:.2g} (eta* = {extra['eta_star']:.6g})"
+        a_star = "null" if extra["a_star"] is None else f"{extra['a_star']:.4g}"
+        lines.append(f"  shear rate    = {extra['shear_rate']:g} (a* = {a_star}); eta = -P_xy/a = {eta}")
+        if extra["pressure_tensor"] is not None:
+            rows = ", ".join("[" + " ".join(f"{x:.4g}" for x in row) + "]" for row in extra["pressure_tensor"])
+            lines.append(f"  P/(nT)        = {rows}; N1 = {extra['normal_stress_1']:.4g}, N2 = {extra['normal_stress_2']:.4g}")
     for i in range(system.species):
         lines.append(f"  species {i + 1}: gamma = {value('gamma', i)}, kurtosis = {value('kurtosis', i)}")
     chi = extra.get("chi_measured", {})
@@ -106,6 +116,8 @@ def command_md(args) -> int:
         raise UsageError(f"{args.system}: phi: MD needs a solid fraction > 0 (the box size follows from it), got {system.phi!r}")
     if args.melt_collisions_per_particle is not None and args.resume is not None:
         raise UsageError("--melt-collisions-per-particle: a resumed run continues its checkpoint's state (nothing is melted)")
+    if args.shear_rate is not None and args.resume is not None:
+        raise UsageError("--shear-rate: a resumed run continues its checkpoint's shear rate")
     if args.snapshot_every is not None and args.snapshots is None:
         raise UsageError("--snapshot-every: needs --snapshots FILE.gsd")
     for option, path, suffix, what in (("--snapshots", args.snapshots, ".gsd", "a GSD trajectory"),
@@ -117,6 +129,8 @@ def command_md(args) -> int:
         progress = CollisionProgress("md")
         preparing = PreparationProgress(f"preparing {particles} particles")
         options = {} if args.melt_collisions_per_particle is None else {"melt_collisions_per_particle": args.melt_collisions_per_particle}
+        if args.shear_rate:
+            options["shear_rate"] = args.shear_rate
         try:
             return run(
                 system, particles, args.collisions_per_particle, args.seed,

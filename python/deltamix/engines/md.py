@@ -53,6 +53,7 @@ from .checkpoint import CheckpointError
 from .interrupt import check_checkpoint_every, periodic_checkpoints
 from .limits import check_memory, check_series_memory, cooled_to_floor, cooling_floor_note, planned_collisions
 from .results import SimulationResult, TimeSeries
+from .shear_results import shear_fields, shear_rate_checked
 from .simulation import EngineSimulation, check_diffusion_request, diffusion_state_exists, read_only
 from .statistics import steady_state_average
 
@@ -239,6 +240,14 @@ class Simulation(EngineSimulation):
         Collisions predicted from neighbour lists with this shell (units of σ_max; > 0), or
         from the cells with cell-crossing events (0). None chooses: lists with shell 0.5 for
         spheres at φ ≥ 0.32, cells otherwise (the fastest measured).
+    shear_rate : float
+        Uniform shear flow at this rate ``a ≥ 0`` (system units, 1/time) with Lees–Edwards
+        boundaries (docs/md.md, "Shear"): x the flow, y the gradient direction, the imposed flow
+        ``u_x = a (y − L/2)`` added to the initial velocities; the reported temperatures are those
+        of the peculiar velocities and the result gains the pressure tensor and ``η = −P_xy/a``
+        (:mod:`deltamix.engines.shear_results`). 0 (the default): the unsheared engine. Under
+        shear the candidates are the cells' (neighbour lists are refused) and the diffusion
+        measurement is not available.
 
     Parameters left at None take the engine's defaults, ``deltamix._core.md_defaults()``.
     """
@@ -263,7 +272,9 @@ class Simulation(EngineSimulation):
         position_every: Optional[int] = None,
         preparing: Optional[Callable[[str, float], None]] = None,
         sample_every_collisions: Optional[int] = None,
+        shear_rate: float = 0.0,
     ):
+        shear_rate = shear_rate_checked(shear_rate)
         if not isinstance(system, System):
             raise TypeError("system: must be a deltamix.System")
         if system.phi <= 0:
@@ -308,7 +319,7 @@ class Simulation(EngineSimulation):
             gr_range=given(gr_range, float), gr_bins=given(gr_bins, int), cells_per_particle=given(cells_per_particle, float),
             neighbour_shell=given(neighbour_shell, float), position_every=given(position_every, int),
             melt_cap_collisions_per_particle=given(melt_cap_collisions_per_particle, float), progress=preparing,
-            sample_every_collisions=given(sample_every_collisions, int),
+            sample_every_collisions=given(sample_every_collisions, int), shear_rate=shear_rate,
         )
         self._setup(engine, system, wall_seconds=0.0, interrupted=False, preparation=engine.preparation())
         if preparing is not None:
@@ -363,6 +374,21 @@ class Simulation(EngineSimulation):
     @property
     def sample_interval(self) -> float:
         return self._engine.sample_interval
+
+    @property
+    def shear_rate(self) -> float:
+        """The shear rate ``a`` of the Lees–Edwards boundaries (0: unsheared)."""
+        return self._engine.shear_rate
+
+    @property
+    def shear_offset(self) -> float:
+        """The x offset ``δ ∈ [0, L)`` of the periodic images one box up in y (0 unsheared)."""
+        return self._engine.shear_offset
+
+    @property
+    def peculiar_momentum(self) -> np.ndarray:
+        """``Σ m V``, ``V = v − a (y − L/2) e_x``, shape (d,): conserved under shear."""
+        return read_only(self._engine.peculiar_momentum())
 
     @property
     def positions(self) -> np.ndarray:
@@ -421,10 +447,16 @@ class Simulation(EngineSimulation):
         frame.configuration.step = int(self.collisions)
         frame.configuration.dimensions = self.dim
         L = self.box_length
-        frame.configuration.box = [L, L, L if self.dim == 3 else 0.0, 0.0, 0.0, 0.0]
+        # Under shear the box is tilted by the sliding boundaries' offset (xy = δ/L: the image one
+        # box up in y is displaced by δ along x), the positions wrapped into the tilted cell.
+        tilt = self._engine.shear_offset / L
+        frame.configuration.box = [L, L, L if self.dim == 3 else 0.0, tilt, 0.0, 0.0]
         n = self.particles
         positions = np.zeros((n, 3), dtype=np.float32)
-        positions[:, : self.dim] = self.positions - 0.5 * L
+        centred = self.positions - 0.5 * L
+        if tilt:
+            centred[:, 0] -= L * np.floor((centred[:, 0] - tilt * centred[:, 1] + 0.5 * L) / L)
+        positions[:, : self.dim] = centred
         velocities = np.zeros((n, 3), dtype=np.float32)
         velocities[:, : self.dim] = self.velocities
         species = self.species
@@ -528,6 +560,10 @@ class Simulation(EngineSimulation):
             interrupted=self.interrupted,
         )
         result.extra.update(self._measured_extras(result))
+        if self.shear_rate > 0:
+            result.extra.update(shear_fields(
+                self.system, self.shear_rate, self._engine.stress_series(), result.series.partial_temperatures,
+                int(result.start), self.particles / self.box_length**self.dim, result.no_steady_state is None))
         if diffusion_state_exists(result):
             result.extra.update(self.diffusion_results())
         return result

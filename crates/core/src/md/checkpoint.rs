@@ -20,6 +20,7 @@ use super::measure::Measurements;
 use super::neighbours::NeighbourLists;
 use super::particle::{Particle, Prediction};
 use super::predict::Codegen;
+use super::shear::Shear;
 use super::prefetch::Pipeline;
 use crate::collision::PairRule;
 use crate::diffusion::Diffusion;
@@ -29,10 +30,10 @@ use crate::util::{huge_page_copy, Spare, NONE};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
-/// The engine kind written in the container: "md-2" since the window moment sums, the contact
-/// counts and the diffusion measurement joined the state ("md" of an earlier version is refused
-/// by name, never misread).
-pub const KIND: &str = "md-2";
+/// The engine kind written in the container: "md-3" since the shear rate and the Lees–Edwards
+/// state joined it ("md-2" had the window moment sums, the contact counts and the diffusion
+/// measurement; an earlier kind is refused by name, never misread).
+pub const KIND: &str = "md-3";
 
 /// The saved state of an engine of either dimension (per-particle arrays flat, `N·d` for
 /// vectors).
@@ -56,6 +57,8 @@ pub(crate) struct SavedState {
     rng: Xoshiro256PlusPlus,
     measurements: Measurements,
     diffusion: Option<Diffusion>,
+    /// The sliding boundaries' offset and the sheared measurement (`None` unsheared).
+    shear: Option<Shear>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -164,6 +167,7 @@ impl SavedState {
             rng: engine.rng.clone(),
             measurements: engine.measurements.clone(),
             diffusion: engine.diffusion.as_deref().cloned(),
+            shear: engine.shear.as_deref().cloned(),
         }
     }
 
@@ -261,6 +265,30 @@ impl SavedState {
             diffusion.check(self.ids.len())?;
         }
         let diffusion = self.diffusion.map(Box::new);
+        if let Some(shear) = &self.shear {
+            let sizes = s * D * D;
+            let stress = &shear.stress;
+            check(
+                shear.rate == config.shear_rate
+                    && shear.box_len == self.box_len
+                    && shear.jump == shear.rate * shear.box_len
+                    && shear.offset >= 0.0
+                    && shear.offset < shear.box_len
+                    && stress.dim == D
+                    && stress.rate == shear.rate
+                    && [&stress.t0, &stress.t1, &stress.t2, &stress.integral_tensor].iter().all(|t| t.len() == sizes)
+                    && stress.quartic.len() == 5 * s
+                    && stress.integral_v4.len() == s
+                    && stress.virial.len() == D * D
+                    && stress.series.kinetic.len() == stress.series.collisional.len()
+                    && stress.series.kinetic.len() == D * D * stress.series.duration.len(),
+                "shear state",
+            )?;
+        } else {
+            check(config.shear_rate == 0.0, "shear state")?;
+        }
+        check(self.shear.is_none() || !lists.enabled(), "shear state")?;
+        let shear = self.shear.map(Box::new);
 
         let sigma2 = sigma.iter().map(|x| x * x).collect();
         let keys: Vec<f64> = particles.iter().map(|e| e.prediction.key()).collect();
@@ -283,6 +311,7 @@ impl SavedState {
             rng: self.rng,
             measurements: self.measurements,
             diffusion,
+            shear,
             ids: self.ids,
             lists,
             scratch: Spare(Vec::new()),

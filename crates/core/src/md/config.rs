@@ -200,6 +200,9 @@ pub struct MdConfig {
     pub cells: CellRule,
     /// Cells or neighbour lists.
     pub neighbours: Neighbours,
+    /// The shear rate `a ≥ 0` of Lees–Edwards boundaries (`super::shear`; 0: unsheared). Under
+    /// shear the candidates are the cells' ([`Neighbours::Auto`] means cells).
+    pub shear_rate: f64,
 }
 
 impl MdConfig {
@@ -220,6 +223,7 @@ impl MdConfig {
             position_every: 10,
             cells: CellRule::Auto,
             neighbours: Neighbours::Auto,
+            shear_rate: 0.0,
         }
     }
 
@@ -263,6 +267,12 @@ impl MdConfig {
             if !(shell.is_finite() && shell > 0.0) {
                 return err(format!("neighbour_shell: must be finite and > 0 for neighbour lists, got {shell}"));
             }
+        }
+        if !(self.shear_rate.is_finite() && self.shear_rate >= 0.0) {
+            return err(format!("shear_rate: must be finite and >= 0 (0: unsheared), got {}", self.shear_rate));
+        }
+        if self.shear_rate > 0.0 && matches!(self.neighbours, Neighbours::Lists { .. }) {
+            return err("neighbour_shell: neighbour lists are not available under shear (shear_rate > 0); use cells".into());
         }
         Ok(())
     }

@@ -13,6 +13,11 @@ impl<const D: usize> MdEngine<D> {
     /// Switches the measurement on from now (displacements start at zero), replacing any
     /// earlier one. The correlator's interval is `config.every` engine sampling intervals.
     pub fn enable_diffusion(&mut self, config: DiffusionConfig) -> Result<()> {
+        if self.shear.is_some() {
+            return Err(crate::error::Error::Invalid(
+                "diffusion: the self-diffusion measurement is not available under shear (shear_rate > 0)".into(),
+            ));
+        }
         let mut species = vec![0u32; self.particles.len()];
         for (particle, &id) in self.particles.iter().zip(&self.ids) {
             species[id as usize] = particle.species;

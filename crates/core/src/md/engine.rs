@@ -29,6 +29,7 @@ use super::neighbours::NeighbourLists;
 use super::particle::Particle;
 use super::predict::Codegen;
 use super::prefetch::Pipeline;
+use super::shear::Shear;
 use crate::collision::PairRule;
 use crate::diffusion::Diffusion;
 use crate::error::Error;
@@ -88,6 +89,9 @@ pub struct MdEngine<const D: usize> {
     pub(crate) codegen: Codegen,
     /// The self-diffusion measurement, when switched on ([`super::diffusion`]).
     pub(crate) diffusion: Option<Box<Diffusion>>,
+    /// Lees–Edwards boundaries and the sheared measurement ([`super::shear`]); `None`
+    /// unsheared.
+    pub(crate) shear: Option<Box<Shear>>,
 }
 
 /// Events between time re-basings (and renumberings), in units of N (at least 1024 events).
@@ -113,7 +117,15 @@ impl<const D: usize> MdEngine<D> {
         if !(mixture.phi > 0.0) {
             return Err(Error::Invalid(format!("phi: MD needs a solid fraction > 0, got {}", mixture.phi)));
         }
-        let (mut engine, preparation) = super::init::build(mixture, config, progress)?;
+        let mut built = config.clone();
+        if config.shear_rate > 0.0 && built.neighbours == super::config::Neighbours::Auto {
+            // Under shear the candidates are the cells' (`super::shear`).
+            built.neighbours = super::config::Neighbours::Cells;
+        }
+        let (mut engine, preparation) = super::init::build(mixture, built, progress)?;
+        if config.shear_rate > 0.0 {
+            engine.start_shear(config.shear_rate);
+        }
         let now = engine.now;
         engine.measurements.reset_moments(&engine.particles, now);
         Ok((engine, preparation))
@@ -142,6 +154,7 @@ impl<const D: usize> MdEngine<D> {
             && self.ids == other.ids
             && self.lists.same_state(&other.lists)
             && self.diffusion == other.diffusion
+            && self.shear == other.shear
     }
 
     /// Brings particle `p` to the current time.
@@ -194,6 +207,12 @@ impl<const D: usize> MdEngine<D> {
     fn cross(&mut self, p: usize) {
         let (next, layer) = self.crossing_layer(p);
         let axis = layer.0;
+        if axis == 1 && self.shear.is_some() {
+            let c = self.particles[p].coord[1] as usize;
+            if (layer.1 > 0 && c + 1 == self.grid.n) || (layer.1 < 0 && c == 0) {
+                return self.cross_sliding(p, next, layer.1);
+            }
+        }
         self.grid.remove(&mut self.particles, p);
         // Through a face of the box: the position moves to the periodic image in the new cell.
         let c = self.particles[p].coord[axis] as usize;
@@ -219,14 +238,22 @@ impl<const D: usize> MdEngine<D> {
 
     /// The collision of `a` (particle 1) with `b` (particle 2), both up to date.
     fn collide(&mut self, a: usize, b: usize) {
-        let (pa, pb) = (self.particles[a], self.particles[b]);
+        let (pa, mut pb) = (self.particles[a], self.particles[b]);
         let mut r = [0.0; D];
         let mut r2 = 0.0;
-        for k in 0..D {
-            // Minimum image (|x| < 3L/2 always: both particles are in the box up to rounding).
-            let x = minimum_image(pa.pos[k] - pb.pos[k], self.box_len);
-            r[k] = x;
-            r2 += x * x;
+        // Under shear: the partner's image of the prediction, with its image's velocity.
+        let mut jump = 0.0;
+        if let Some(shear) = &self.shear {
+            (r, jump) = shear.separation(&pa.pos, &pb.pos, self.now);
+            pb.vel[0] += jump;
+            r2 = r.iter().map(|x| x * x).sum();
+        } else {
+            for k in 0..D {
+                // Minimum image (|x| < 3L/2 always: both particles are in the box up to rounding).
+                let x = minimum_image(pa.pos[k] - pb.pos[k], self.box_len);
+                r[k] = x;
+                r2 += x * x;
+            }
         }
         let distance = r2.sqrt();
         // ŝ points from particle 1 to particle 2: ŝ = (r_2 − r_1)/|r_2 − r_1|.
@@ -252,6 +279,14 @@ impl<const D: usize> MdEngine<D> {
             }
             self.particles[a].vel = va;
             self.particles[b].vel = vb;
+            if let Some(shear) = &mut self.shear {
+                self.particles[b].vel[0] -= jump;
+                pb.vel[0] -= jump;
+                let masses = [rule.mass_1, rule.mass_2];
+                let dp: [f64; D] = std::array::from_fn(|k| rule.mass_1 * (va[k] - pa.vel[k]));
+                let (after_a, after_b) = (self.particles[a], self.particles[b]);
+                shear.stress.collision(self.now, [&pa, &pb], [&after_a, &after_b], masses, &r, &dp, self.box_len);
+            }
             if let Some(diffusion) = &mut self.diffusion {
                 diffusion.velocity_changed(a, &pa.vel, self.now);
                 diffusion.velocity_changed(b, &pb.vel, self.now);
@@ -323,6 +358,9 @@ impl<const D: usize> MdEngine<D> {
         self.measurements.shift_time(now);
         if let Some(diffusion) = &mut self.diffusion {
             diffusion.shift_time(now);
+        }
+        if let Some(shear) = &mut self.shear {
+            shear.rebase(&self.particles, &self.mixture.masses, now);
         }
         self.origin += now;
         self.now = 0.0;
@@ -453,6 +491,9 @@ impl<const D: usize> MdEngine<D> {
             pair_collisions: &self.pair_collisions,
         };
         self.measurements.sample(&self.mixture, input);
+        if let Some(shear) = &mut self.shear {
+            shear.stress.sample(&self.mixture, &mut self.measurements, &self.particles, self.box_len, self.now);
+        }
         self.sample_diffusion();
     }
 

@@ -523,6 +523,7 @@ fn assemble<const D: usize>(
         rng,
         measurements,
         diffusion: None,
+        shear: None,
         ids: (0..n as u32).collect(),
         lists,
         scratch: Spare(Vec::new()),

@@ -7,6 +7,9 @@ use crate::util::NONE;
 impl<const D: usize> MdEngine<D> {
     /// `min over pairs of |r_ij|/σ_ij` at the current time (pairs within one cell), with the pair.
     pub fn min_distance_ratio(&self) -> (f64, usize, usize) {
+        if self.shear.is_some() {
+            return self.min_distance_ratio_sheared();
+        }
         let positions: Vec<f64> = self
             .particles
             .iter()

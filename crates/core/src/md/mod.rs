@@ -28,6 +28,8 @@ mod neighbours;
 mod particle;
 mod predict;
 mod prefetch;
+mod shear;
+pub mod stress;
 #[cfg(test)]
 mod tests;
 
@@ -39,6 +41,7 @@ pub use engine::{MdEngine, RunOutcome};
 pub use init::{MeltStop, Preparation, Stage, CRYSTAL_ORDER_BOUND};
 pub use measure::{pair_type, HistogramSnapshot, Measurements, PairHistograms, Series};
 pub use predict::{cell_pair_test, PairTest, LIST_PAIR_TEST};
+pub use stress::StressSeries;
 
 use crate::error::{Error, Result};
 use crate::mixture::Mixture;
@@ -185,5 +188,21 @@ impl Md {
     }
     pub fn check_invariants(&self) -> std::result::Result<(), String> {
         dispatch!(self, e => e.check_invariants())
+    }
+    /// The shear rate of the Lees–Edwards boundaries (0: unsheared).
+    pub fn shear_rate(&self) -> f64 {
+        dispatch!(self, e => e.shear_rate())
+    }
+    /// The x offset `δ ∈ [0, L)` of the images one box up (0 unsheared).
+    pub fn shear_offset(&self) -> f64 {
+        dispatch!(self, e => e.shear_offset())
+    }
+    /// The pressure tensor's window series of a sheared run.
+    pub fn stress_series(&self) -> Option<&StressSeries> {
+        dispatch!(self, e => e.stress_series())
+    }
+    /// `Σ m V` with the peculiar velocities `V = v − a (y − L/2) e_x`.
+    pub fn peculiar_momentum(&self) -> Vec<f64> {
+        dispatch!(self, e => e.peculiar_momentum().to_vec())
     }
 }
