@@ -30,8 +30,14 @@ a fresh process per N builds the default start through md.Simulation, runs 2 col
 particle and builds the result) for the densest default cases, disks φ = 0.6 and spheres
 φ = 0.45 (neighbour lists), and spheres φ = 0.1 (cells).
 
+`--shear-rate A` (or `--shear-only A`) times, side by side in this process, the sheared engine
+(Lees–Edwards boundaries at a* = A, i.e. a = A ν at the initial temperature, docs/md.md
+"Shear") against the unsheared engine at the same N and φ, both with sampling off, each warmed
+up for 20 collisions per particle (the sheared one towards its heated state), interleaved over
+--repeats rounds; it prints both rates and the median of the paired ratios (target ≥ 0.85).
+
 Usage: python bench/bench_md.py [--quick] [--dims 2 3] [--sizes 1000 10000 ...] [--neighbour-shell S]
-           [--default-run | --default-run-only] [--repeats K] [--memory]
+           [--default-run | --default-run-only] [--repeats K] [--memory] [--shear-rate A | --shear-only A]
 """
 
 from __future__ import annotations
@@ -126,6 +132,54 @@ def default_run_table(repeats: int, collisions_per_particle: float) -> None:
         print(f"{name:<56} {n:>7} {engine / 1e6:>11.3f} {default / 1e6:>12.3f} {ratio:>15.3f}", flush=True)
 
 
+def shear_cases() -> list:
+    """(name, system, N) of the sheared-vs-unsheared comparison: Δ-model, steady under shear."""
+    return [
+        (f"Delta-model {'disks' if dim == 2 else 'spheres'} (a=0.9, Delta=1, phi={phi})",
+         System([1.0], [1.0], [1.0], dim=dim, phi=phi, alpha=0.9, delta=1.0), 10_000)
+        for dim in (2, 3) for phi in (0.01, 0.1, 0.3)
+    ]
+
+
+def measure_shear(system: System, n: int, a_star: float, repeats: int) -> dict:
+    """Engine-only rates (collisions per CPU-second) of the sheared and the unsheared run of
+    ``system``, interleaved chunk by chunk over ``repeats`` rounds."""
+    from deltamix.theory.transient import collision_frequency
+
+    temperature = _default_temperature(system)
+    rate = a_star * collision_frequency(system, temperature)
+    runs = {mode: md.Simulation(system, n, seed=1, sample_interval=1e300, shear_rate=rate if mode == "sheared" else 0.0)
+            for mode in ("unsheared", "sheared")}
+    for simulation in runs.values():
+        simulation.run(collisions=10 * n)
+    count = max(5 * n, 100_000)
+    rounds = []
+    for _ in range(repeats):
+        timed = {}
+        for mode, simulation in runs.items():
+            start = time.process_time()
+            simulation.run(collisions=count)
+            timed[mode] = count / (time.process_time() - start)
+        rounds.append(timed)
+    middle = repeats // 2
+    return {
+        "unsheared": sorted(r["unsheared"] for r in rounds)[middle], "sheared": sorted(r["sheared"] for r in rounds)[middle],
+        "ratio": sorted(r["sheared"] / r["unsheared"] for r in rounds)[middle],
+    }
+
+
+def shear_table(a_star: float, repeats: int) -> None:
+    print(f"
+sheared (a* = {a_star:g}) vs unsheared engine (sampling off, same N and phi, median over {repeats} "
+          f"interleaved rounds)")
+    header = f"{'system':<48} {'N':>7} {'unsheared M/s':>14} {'sheared M/s':>12} {'sheared/unsheared':>18}"
+    print(header)
+    print("-" * len(header))
+    for name, system, n in shear_cases():
+        r = measure_shear(system, n, a_star, repeats)
+        print(f"{name:<48} {n:>7} {r['unsheared'] / 1e6:>14.3f} {r['sheared'] / 1e6:>12.3f} {r['ratio']:>18.3f}", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="N = 10^3 and 10^4 only")
@@ -139,6 +193,9 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="rounds of the default-run comparison (>= 1)")
     parser.add_argument("--default-collisions", type=float, default=300.0,
                         help="collisions per particle timed in the default-run comparison (> 0)")
+    parser.add_argument("--shear-rate", type=float, default=None, metavar="A",
+                        help="also time the sheared engine (a* = A > 0) beside the unsheared one")
+    parser.add_argument("--shear-only", type=float, default=None, metavar="A", help="only that comparison")
     parser.add_argument("--memory", action="store_true",
                         help="also the peak resident bytes per particle at N = 1e6 and 1e7 (a fresh process each)")
     options = parser.parse_args()
@@ -146,6 +203,17 @@ def main() -> None:
         parser.error(f"--repeats: allowed >= 1, got {options.repeats}")
     if not options.default_collisions > 0:
         parser.error(f"--default-collisions: allowed > 0, got {options.default_collisions}")
+    for name in ("shear_rate", "shear_only"):
+        value = getattr(options, name)
+        if value is not None and not (value > 0 and value < float("inf")):
+            parser.error(f"--{name.replace('_', '-')}: allowed finite and > 0, got {value}")
+    if options.shear_only is not None:
+        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+        print(f"deltamix MD benchmark on {platform.node()} ({os.cpu_count()} CPUs, load average {load:.2f} at start)")
+        shear_table(options.shear_only, options.repeats)
+        load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+        print(f"\nload average at end {load:.2f} (other processes share the CPU: figures are lower bounds)")
+        return
     if options.default_run_only:
         load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
         print(f"deltamix MD benchmark on {platform.node()} ({os.cpu_count()} CPUs, load average {load:.2f} at start)")
@@ -180,6 +248,8 @@ def main() -> None:
         print(f"  disks phi = 0.3, N = 10^4: {rate:.3f} M/s (target >= 1 M/s)")
     if options.default_run:
         default_run_table(options.repeats, options.default_collisions)
+    if options.shear_rate is not None:
+        shear_table(options.shear_rate, options.repeats)
     if options.memory:
         print("\npeak resident memory (VmHWM of a fresh process: default start, 2 collisions per particle, result)")
         for dim, phi in [(2, 0.6), (3, 0.1), (3, 0.45)]:

@@ -165,8 +165,8 @@ def test_dilute_md_against_the_grad_uniform_shear_flow(a_star):
 
     t = steady_state_average(T, result.start)
     allowance = 0.06
-    assert abs(t.mean - usf.T_shear) < 4 * t.error + allowance * usf.T_shear, (t.mean, t.error, usf.T_shear)
-    assert abs(data["eta"] - usf.eta_shear) < 4 * data["eta_err"] + allowance * usf.eta_shear, (data["eta"], data["eta_err"], usf.eta_shear)
+    assert abs(t.mean - usf.temperature) < 4 * t.error + allowance * usf.temperature, (t.mean, t.error, usf.temperature)
+    assert abs(data["eta"] - usf.eta) < 4 * data["eta_err"] + allowance * usf.eta, (data["eta"], data["eta_err"], usf.eta)
     assert abs(data["a_star"] / a_star - 1) < 4 * t.error / t.mean + allowance
 
 
