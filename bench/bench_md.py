@@ -152,7 +152,7 @@ def measure_shear(system: System, n: int, a_star: float, repeats: int) -> dict:
             for mode in ("unsheared", "sheared")}
     for simulation in runs.values():
         simulation.run(collisions=10 * n)
-    count = max(5 * n, 100_000)
+    count = max(20 * n, 200_000)
     rounds = []
     for _ in range(repeats):
         timed = {}
@@ -169,8 +169,7 @@ def measure_shear(system: System, n: int, a_star: float, repeats: int) -> dict:
 
 
 def shear_table(a_star: float, repeats: int) -> None:
-    print(f"
-sheared (a* = {a_star:g}) vs unsheared engine (sampling off, same N and phi, median over {repeats} "
+    print(f"\nsheared (a* = {a_star:g}) vs unsheared engine (sampling off, same N and phi, median over {repeats} "
           f"interleaved rounds)")
     header = f"{'system':<48} {'N':>7} {'unsheared M/s':>14} {'sheared M/s':>12} {'sheared/unsheared':>18}"
     print(header)

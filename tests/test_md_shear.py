@@ -172,18 +172,23 @@ def test_dilute_md_against_the_grad_uniform_shear_flow(a_star):
 
 @pytest.mark.validation
 def test_weakly_sheared_dense_delta_gas_against_the_enskog_viscosity():
-    """φ = 0.2 Δ-model disks near elastic (α = 0.98) at a* ≈ 0.1: η from MD against the Enskog
-    Navier–Stokes η of the steady state (theory.viscosity.shear_viscosity), within 4 standard
-    errors plus 10%: the Enskog theory neglects velocity correlations, which at φ = 0.2 raise
-    the MD viscosity of hard disks by several per cent (Alder, Gass & Wainwright 1970 for
-    spheres; larger for disks), and a* = 0.1 shear-thins by O(a*²) ≈ 1%."""
+    """φ = 0.2 Δ-model disks near elastic (α = 0.98), a steady state, at a* ≈ 0.1: η from MD
+    against the Enskog Navier–Stokes η of the elastic gas at the run's measured T
+    (theory.viscosity.shear_viscosity with ``temperature``: the sheared T is above the
+    unsheared steady one, viscous heating), within 4 standard errors plus 12% fixed
+    beforehand: Enskog neglects the velocity correlations that raise the MD viscosity of
+    moderately dense hard disks by several per cent, α = 0.98 changes η* by O(1 − α²) ≈ 4%, and
+    a* = 0.1 shear-thins by O(a*²) ≈ 1%."""
     system = System([1.0], [1.0], [1.0], dim=2, phi=0.2, alpha=0.98, delta=0.5)
-    theory = shear_viscosity(system)
-    T = theory.temperature
+    from deltamix.engines.statistics import steady_state_average
     from deltamix.theory.transient import collision_frequency
 
-    rate = 0.1 * collision_frequency(system, T)
-    result = md.run(system, 2000, 300, seed=12, shear_rate=rate)
+    steady = shear_viscosity(system).temperature
+    rate = 0.1 * collision_frequency(system, steady)
+    result = md.run(system, 2000, 500, seed=12, shear_rate=rate)
     data = json.loads(result.to_json())
     assert data["status"] == "steady"
-    assert abs(data["eta"] - theory.eta) < 4 * data["eta_err"] + 0.10 * theory.eta, (data["eta"], data["eta_err"], theory.eta)
+    T = steady_state_average(result.series.partial_temperatures[:, 0], result.start).mean
+    assert T > steady  # viscous heating
+    elastic = shear_viscosity(system.with_parameter("alpha", 1.0).with_parameter("delta", 0.0), temperature=T).eta
+    assert abs(data["eta"] - elastic) < 4 * data["eta_err"] + 0.12 * elastic, (data["eta"], data["eta_err"], elastic)

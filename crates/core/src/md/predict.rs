@@ -285,7 +285,7 @@ impl<const D: usize> MdEngine<D> {
     pub(super) fn scan(&self, p: usize, layer: Option<(usize, i32)>, best: f64, partner: u32) -> (f64, u32) {
         if self.shear.is_some() && self.in_sliding_row(p) {
             // The whole neighbourhood, across the sliding boundary (`super::shear`).
-            return self.scan_sliding(p, best, partner);
+            return self.scan_sliding(p, layer, best, partner);
         }
         match (cell_pair_test(D, self.mixture.phi), self.pipeline.enabled) {
             (PairTest::Branchless, true) => self.scan_cells::<BRANCHLESS, true>(p, layer, best, partner),

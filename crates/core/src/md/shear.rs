@@ -14,9 +14,10 @@
 //!   the event loop (whichever of a pair changed its trajectory last scanned the other) holds
 //!   as it is. Against a particle of that row every x image that can be reached before the
 //!   best time so far is tested, in the order the sweep meets them ([`image_sweep_test`]): the
-//!   prediction is exact however far the images slide. Layer scans of boundary particles
-//!   (after a crossing with a still valid prediction) scan the whole neighbourhood, with the
-//!   stored collision as the best so far.
+//!   prediction is exact however far the images slide. After a crossing along x with a still
+//!   valid prediction a boundary particle scans only the new layer of its ordinary cells (the
+//!   row across is whole already), along z also the new z layer of the row across; a crossing
+//!   along y into a boundary row scans the whole neighbourhood.
 //! * **Crossing the y boundary** ([`MdEngine::cross_sliding`]): through the top face the
 //!   particle moves to its image below, `x −= δ`, `v_x −= a L` (through the bottom `+`); its
 //!   velocity changes, so its collision counter advances and every prediction with it becomes
@@ -175,9 +176,16 @@ impl<const D: usize> MdEngine<D> {
     /// neighbourhood in a boundary row: the ordinary neighbour cells not across the y boundary
     /// with `r = r_p − r_q` and `v = v_p − v_q` (nearest image), then every particle of the
     /// whole row across it with the y and z parts of its image's separation and its image's
-    /// velocity (x separation not yet reduced: `visit` tests the x images).
+    /// velocity (x separation not yet reduced: `visit` tests the x images). With `layer`
+    /// (after a crossing along x or z, not y) only what the crossing added: the ordinary
+    /// cells of that layer, and across the boundary nothing (x) or the new z layer of the row.
     #[inline]
-    pub(crate) fn for_each_sliding_candidate(&self, p: usize, mut visit: impl FnMut(u32, &Particle<D>, [f64; D], [f64; D], bool)) {
+    pub(crate) fn for_each_sliding_candidate(
+        &self,
+        p: usize,
+        layer: Option<(usize, i32)>,
+        mut visit: impl FnMut(u32, &Particle<D>, [f64; D], [f64; D], bool),
+    ) {
         let shear = self.shear.as_deref().expect("sheared");
         let me = self.particles[p];
         let n = self.grid.n;
@@ -201,11 +209,15 @@ impl<const D: usize> MdEngine<D> {
                 q = other.next;
             }
         };
-        self.grid.for_each_neighbour(&me.coord, l, None, |cell, shift| {
+        debug_assert!(layer.is_none_or(|(axis, _)| axis != 1));
+        self.grid.for_each_neighbour(&me.coord, l, layer, |cell, shift| {
             if shift[1] == 0.0 {
                 walk(cell, shift, false, 0.0, 0.0, &mut visit);
             }
         });
+        if matches!(layer, Some((0, _))) {
+            return;
+        }
         // The row across: above (its images one box up) from the top row, below from the bottom.
         let top = me.coord[1] as usize + 1 == n;
         let (row, sign) = if top { (0usize, 1.0) } else { (n - 1, -1.0) };
@@ -218,8 +230,15 @@ impl<const D: usize> MdEngine<D> {
             }
         } else {
             let z = me.coord[2] as usize;
-            let layers = [(if z == 0 { n - 1 } else { z - 1 }, if z == 0 { -l } else { 0.0 }), (z, 0.0), (if z + 1 == n { 0 } else { z + 1 }, if z + 1 == n { l } else { 0.0 })];
-            for (zz, sz) in layers {
+            let below = (if z == 0 { n - 1 } else { z - 1 }, if z == 0 { -l } else { 0.0 });
+            let above = (if z + 1 == n { 0 } else { z + 1 }, if z + 1 == n { l } else { 0.0 });
+            let all = [below, (z, 0.0), above];
+            let layers: &[(usize, f64)] = match layer {
+                Some((_, dir)) if dir > 0 => &all[2..],
+                Some(_) => &all[..1],
+                None => &all,
+            };
+            for &(zz, sz) in layers {
                 shift[2] = sz;
                 for x in 0..n {
                     walk(x + n * (row + n * zz), &shift, true, dx, dvx, &mut visit);
@@ -228,12 +247,14 @@ impl<const D: usize> MdEngine<D> {
         }
     }
 
-    /// The earliest collision of `p` (up to date, in a boundary row) over its whole
-    /// neighbourhood before `best` (relative time).
-    pub(crate) fn scan_sliding(&self, p: usize, mut best: f64, mut partner: u32) -> (f64, u32) {
+    /// The earliest collision of `p` (up to date, in a boundary row) before `best` (relative
+    /// time) over its whole neighbourhood, or after a crossing along x or z with a still valid
+    /// prediction over what the crossing added (`layer`; a crossing along y scans everything).
+    pub(crate) fn scan_sliding(&self, p: usize, layer: Option<(usize, i32)>, mut best: f64, mut partner: u32) -> (f64, u32) {
+        let layer = layer.filter(|&(axis, _)| axis != 1);
         let row = self.particles[p].species as usize * self.mixture.species();
         let l = self.box_len;
-        self.for_each_sliding_candidate(p, |q, other, r, v, across| {
+        self.for_each_sliding_candidate(p, layer, |q, other, r, v, across| {
             let sigma2 = self.sigma2[row + other.species as usize];
             if across {
                 image_sweep_test(r, &v, sigma2, l, q, &mut best, &mut partner);
@@ -298,7 +319,7 @@ impl<const D: usize> MdEngine<D> {
                 }
             };
             if up_to_date.in_sliding_row(p) {
-                up_to_date.for_each_sliding_candidate(p, |q, other, r, _, across| consider(q, other, r, across, &mut best));
+                up_to_date.for_each_sliding_candidate(p, None, |q, other, r, _, across| consider(q, other, r, across, &mut best));
             } else {
                 let me = up_to_date.particles[p];
                 up_to_date.grid.for_each_neighbour(&me.coord, l, None, |cell, shift| {
