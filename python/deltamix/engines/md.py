@@ -694,6 +694,8 @@ def run(
             raise ValueError("system, particles: both are needed unless a run is resumed from a checkpoint")
         planned_collisions(collisions_per_particle, particles)  # refused before anything is allocated
         check_diffusion_request(system, {"vacf": vacf, "msd": msd})
+        if (msd is not None or vacf is not None) and shear_rate_checked(options.get("shear_rate")) > 0:
+            raise ValueError("diffusion: the self-diffusion measurement is not available under shear (shear_rate > 0)")
         if gij is not None and options.get("gr_every") is None:
             options = dict(options, gr_every=GIJ_EVERY)
         simulation = Simulation(system, particles, seed=0 if seed is None else seed, preparing=preparing, **options)
