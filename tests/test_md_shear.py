@@ -124,6 +124,8 @@ def test_diffusion_and_neighbour_lists_are_refused_under_shear():
     sim = md.Simulation(system, 500, shear_rate=0.1)  # automatic: cells
     with pytest.raises(ValueError, match="diffusion: .*not available under shear"):
         sim.enable_diffusion()
+    with pytest.raises(ValueError, match="diffusion: .*not available under shear"):  # before anything is built
+        md.run(system, 500, 1, shear_rate=0.1, msd="never-written.csv")
 
 
 # -- validation: against the theory -------------------------------------------------------------
