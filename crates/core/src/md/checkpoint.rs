@@ -30,10 +30,11 @@ use crate::util::{huge_page_copy, Spare, NONE};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
 
-/// The engine kind written in the container: "md-3" since the shear rate and the Lees–Edwards
-/// state joined it ("md-2" had the window moment sums, the contact counts and the diffusion
-/// measurement; an earlier kind is refused by name, never misread).
-pub const KIND: &str = "md-3";
+/// The engine kind written in the container: "md-4" since the shear rate and the Lees–Edwards
+/// state joined it ("md-3" had the viscosity measurement, "md-2" the window moment sums, the
+/// contact counts and the diffusion measurement; an earlier kind is refused by name, never
+/// misread).
+pub const KIND: &str = "md-4";
 
 /// The saved state of an engine of either dimension (per-particle arrays flat, `N·d` for
 /// vectors).
@@ -59,6 +60,7 @@ pub(crate) struct SavedState {
     diffusion: Option<Diffusion>,
     /// The sliding boundaries' offset and the sheared measurement (`None` unsheared).
     shear: Option<Shear>,
+    viscosity: Option<super::viscosity::Viscosity>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -168,6 +170,7 @@ impl SavedState {
             measurements: engine.measurements.clone(),
             diffusion: engine.diffusion.as_deref().cloned(),
             shear: engine.shear.as_deref().cloned(),
+            viscosity: engine.viscosity.as_deref().cloned(),
         }
     }
 
@@ -289,6 +292,10 @@ impl SavedState {
         }
         check(self.shear.is_none() || !lists.enabled(), "shear state")?;
         let shear = self.shear.map(Box::new);
+        if let Some(viscosity) = &self.viscosity {
+            viscosity.check(D)?;
+        }
+        let viscosity = self.viscosity.map(Box::new);
 
         let sigma2 = sigma.iter().map(|x| x * x).collect();
         let keys: Vec<f64> = particles.iter().map(|e| e.prediction.key()).collect();
@@ -312,6 +319,7 @@ impl SavedState {
             measurements: self.measurements,
             diffusion,
             shear,
+            viscosity,
             ids: self.ids,
             lists,
             scratch: Spare(Vec::new()),

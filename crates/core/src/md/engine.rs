@@ -92,6 +92,8 @@ pub struct MdEngine<const D: usize> {
     /// Lees–Edwards boundaries and the sheared measurement ([`super::shear`]); `None`
     /// unsheared.
     pub(crate) shear: Option<Box<Shear>>,
+    /// The Einstein–Helfand viscosity measurement, when switched on ([`super::viscosity`]).
+    pub(crate) viscosity: Option<Box<super::viscosity::Viscosity>>,
 }
 
 /// Events between time re-basings (and renumberings), in units of N (at least 1024 events).
@@ -155,6 +157,7 @@ impl<const D: usize> MdEngine<D> {
             && self.lists.same_state(&other.lists)
             && self.diffusion == other.diffusion
             && self.shear == other.shear
+            && self.viscosity == other.viscosity
     }
 
     /// Brings particle `p` to the current time.
@@ -291,6 +294,9 @@ impl<const D: usize> MdEngine<D> {
                 diffusion.velocity_changed(a, &pa.vel, self.now);
                 diffusion.velocity_changed(b, &pb.vel, self.now);
             }
+            if let Some(viscosity) = &mut self.viscosity {
+                viscosity.collision(self.now, &r, rule.mass_1, rule.mass_2, &pa.vel, &pb.vel, &va, &vb);
+            }
             let speed2 = |v: &[f64; D]| v.iter().map(|x| x * x).sum::<f64>();
             let changes = [
                 SpeedChange { species: ia, before: speed2(&pa.vel), after: speed2(&va) },
@@ -358,6 +364,9 @@ impl<const D: usize> MdEngine<D> {
         self.measurements.shift_time(now);
         if let Some(diffusion) = &mut self.diffusion {
             diffusion.shift_time(now);
+        }
+        if let Some(viscosity) = &mut self.viscosity {
+            viscosity.shift_time(now);
         }
         if let Some(shear) = &mut self.shear {
             shear.rebase(&self.particles, &self.mixture.masses, now);
@@ -495,6 +504,7 @@ impl<const D: usize> MdEngine<D> {
             shear.stress.sample(&self.mixture, &mut self.measurements, &self.particles, self.box_len, self.now);
         }
         self.sample_diffusion();
+        self.sample_viscosity();
     }
 
     // -- observation (read-only) -----------------------------------------------------------

@@ -524,6 +524,7 @@ fn assemble<const D: usize>(
         measurements,
         diffusion: None,
         shear: None,
+        viscosity: None,
         ids: (0..n as u32).collect(),
         lists,
         scratch: Spare(Vec::new()),
