@@ -53,6 +53,7 @@ from .checkpoint import CheckpointError
 from .interrupt import check_checkpoint_every, periodic_checkpoints
 from .limits import check_memory, check_series_memory, cooled_to_floor, cooling_floor_note, planned_collisions
 from .results import SimulationResult, TimeSeries
+from .shear_results import shear_fields, shear_rate_checked
 from .simulation import EngineSimulation, check_diffusion_request, diffusion_state_exists, read_only
 from .viscosity import HelfandViscosity, check_viscosity_request
 from .statistics import steady_state_average
@@ -240,6 +241,14 @@ class Simulation(EngineSimulation, HelfandViscosity):
         Collisions predicted from neighbour lists with this shell (units of σ_max; > 0), or
         from the cells with cell-crossing events (0). None chooses: lists with shell 0.5 for
         spheres at φ ≥ 0.32, cells otherwise (the fastest measured).
+    shear_rate : float
+        Uniform shear flow at this rate ``a ≥ 0`` (system units, 1/time) with Lees–Edwards
+        boundaries (docs/md.md, "Shear"): x the flow, y the gradient direction, the imposed flow
+        ``u_x = a (y − L/2)`` added to the initial velocities; the reported temperatures are those
+        of the peculiar velocities and the result gains the pressure tensor and ``η = −P_xy/a``
+        (:mod:`deltamix.engines.shear_results`). 0 (the default): the unsheared engine. Under
+        shear the candidates are the cells' (neighbour lists are refused) and the diffusion
+        measurement is not available.
 
     Parameters left at None take the engine's defaults, ``deltamix._core.md_defaults()``.
     """
@@ -264,8 +273,10 @@ class Simulation(EngineSimulation, HelfandViscosity):
         position_every: Optional[int] = None,
         preparing: Optional[Callable[[str, float], None]] = None,
         sample_every_collisions: Optional[int] = None,
+        shear_rate: float = 0.0,
         viscosity: bool = False,
     ):
+        shear_rate = shear_rate_checked(shear_rate)
         if not isinstance(system, System):
             raise TypeError("system: must be a deltamix.System")
         if system.phi <= 0:
@@ -310,7 +321,7 @@ class Simulation(EngineSimulation, HelfandViscosity):
             gr_range=given(gr_range, float), gr_bins=given(gr_bins, int), cells_per_particle=given(cells_per_particle, float),
             neighbour_shell=given(neighbour_shell, float), position_every=given(position_every, int),
             melt_cap_collisions_per_particle=given(melt_cap_collisions_per_particle, float), progress=preparing,
-            sample_every_collisions=given(sample_every_collisions, int),
+            sample_every_collisions=given(sample_every_collisions, int), shear_rate=shear_rate,
         )
         self._setup(engine, system, wall_seconds=0.0, interrupted=False, preparation=engine.preparation())
         if viscosity:  # the Einstein–Helfand measurement from the first sample (engines/viscosity.py)
@@ -369,6 +380,21 @@ class Simulation(EngineSimulation, HelfandViscosity):
         return self._engine.sample_interval
 
     @property
+    def shear_rate(self) -> float:
+        """The shear rate ``a`` of the Lees–Edwards boundaries (0: unsheared)."""
+        return self._engine.shear_rate
+
+    @property
+    def shear_offset(self) -> float:
+        """The x offset ``δ ∈ [0, L)`` of the periodic images one box up in y (0 unsheared)."""
+        return self._engine.shear_offset
+
+    @property
+    def peculiar_momentum(self) -> np.ndarray:
+        """``Σ m V``, ``V = v − a (y − L/2) e_x``, shape (d,): conserved under shear."""
+        return read_only(self._engine.peculiar_momentum())
+
+    @property
     def positions(self) -> np.ndarray:
         """Positions now, shape (N, d), in ``[0, L)`` (read-only)."""
         return read_only(self._engine.positions())
@@ -425,10 +451,16 @@ class Simulation(EngineSimulation, HelfandViscosity):
         frame.configuration.step = int(self.collisions)
         frame.configuration.dimensions = self.dim
         L = self.box_length
-        frame.configuration.box = [L, L, L if self.dim == 3 else 0.0, 0.0, 0.0, 0.0]
+        # Under shear the box is tilted by the sliding boundaries' offset (xy = δ/L: the image one
+        # box up in y is displaced by δ along x), the positions wrapped into the tilted cell.
+        tilt = self._engine.shear_offset / L
+        frame.configuration.box = [L, L, L if self.dim == 3 else 0.0, tilt, 0.0, 0.0]
         n = self.particles
         positions = np.zeros((n, 3), dtype=np.float32)
-        positions[:, : self.dim] = self.positions - 0.5 * L
+        centred = self.positions - 0.5 * L
+        if tilt:
+            centred[:, 0] -= L * np.floor((centred[:, 0] - tilt * centred[:, 1] + 0.5 * L) / L)
+        positions[:, : self.dim] = centred
         velocities = np.zeros((n, 3), dtype=np.float32)
         velocities[:, : self.dim] = self.velocities
         species = self.species
@@ -532,6 +564,10 @@ class Simulation(EngineSimulation, HelfandViscosity):
             interrupted=self.interrupted,
         )
         result.extra.update(self._measured_extras(result))
+        if self.shear_rate > 0:
+            result.extra.update(shear_fields(
+                self.system, self.shear_rate, self._engine.stress_series(), result.series.partial_temperatures,
+                int(result.start), self.particles / self.box_length**self.dim, result.no_steady_state is None))
         if diffusion_state_exists(result):
             result.extra.update(self.diffusion_results())
             result.extra.update(self.viscosity_results(result))
@@ -667,6 +703,8 @@ def run(
             raise ValueError("system, particles: both are needed unless a run is resumed from a checkpoint")
         planned_collisions(collisions_per_particle, particles)  # refused before anything is allocated
         check_diffusion_request(system, {"vacf": vacf, "msd": msd})
+        if (msd is not None or vacf is not None) and shear_rate_checked(options.get("shear_rate")) > 0:
+            raise ValueError("diffusion: the self-diffusion measurement is not available under shear (shear_rate > 0)")
         check_viscosity_request(system, helfand)
         if gij is not None and options.get("gr_every") is None:
             options = dict(options, gr_every=GIJ_EVERY)

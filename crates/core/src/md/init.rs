@@ -551,6 +551,7 @@ fn assemble<const D: usize>(
         rng,
         measurements,
         diffusion: None,
+        shear: None,
         viscosity: None,
         ids: (0..n as u32).collect(),
         lists,

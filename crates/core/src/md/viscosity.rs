@@ -285,6 +285,12 @@ impl<const D: usize> MdEngine<D> {
     /// Switches the Einstein–Helfand measurement on from now (moments start at zero), replacing
     /// any earlier one.
     pub fn enable_viscosity(&mut self, config: ViscosityConfig) -> Result<()> {
+        if self.shear.is_some() {
+            // The unsheared route to η (issue 21): under shear η is −P_xy/a (super::stress).
+            return Err(crate::error::Error::Invalid(
+                "viscosity: the Einstein–Helfand measurement is of the unsheared state; under shear (shear_rate > 0) η is -P_xy/a".into(),
+            ));
+        }
         let viscosity = Viscosity::new::<D>(
             config,
             &self.particles,
