@@ -13,7 +13,7 @@ import pytest
 
 from deltamix import System
 from deltamix.engines import md
-from deltamix.engines.shear_results import SHEAR_KEYS
+from deltamix.engines.shear import SHEAR_FIELDS as SHEAR_KEYS
 from deltamix.theory.shear_flow import uniform_shear_flow
 from deltamix.theory.viscosity import shear_viscosity
 
@@ -45,8 +45,10 @@ def test_sheared_json_has_the_contract_fields_and_unsheared_json_has_none():
     tensor, kinetic, collisional = (np.array(sheared[k]) for k in
                                     ("pressure_tensor", "pressure_tensor_kinetic", "pressure_tensor_collisional"))
     assert np.allclose(tensor, kinetic + collisional, rtol=1e-12, atol=1e-12)
-    # The kinetic trace is d n T by definition of T: the tensor is in units of n T.
-    assert abs(np.trace(kinetic) / 2 - 1) < 0.02
+    # The kinetic trace is d n T by definition of T (system units of pressure, as the theory's).
+    density = 400 / sheared["parameters"]["box_length"] ** 2
+    temperature = sheared["T_star"] * 0.5 * system.mean_mass * system.delta_scale**2
+    assert abs(np.trace(kinetic) / 2 / (density * temperature) - 1) < 0.02
     assert sheared["eta"] > 0 and sheared["pressure_tensor"][0][1] < 0  # momentum flows down the gradient
     unsheared = json.loads(md.run(system, 400, 10, seed=1).to_json())
     assert not any(key in unsheared for key in ("shear_rate", *SHEAR_KEYS))
@@ -62,7 +64,7 @@ def test_zero_shear_rate_is_the_unsheared_run():
 
 @pytest.mark.parametrize("bad", [-0.1, float("nan"), float("inf"), "fast", True])
 def test_bad_shear_rates_are_refused_in_one_line(bad):
-    with pytest.raises(ValueError, match=r"^shear_rate: must be a finite number >= 0"):
+    with pytest.raises(ValueError, match=r"^shear_rate: must be finite and >= 0"):
         md.Simulation(delta_disks(), 300, shear_rate=bad)
 
 
@@ -77,7 +79,7 @@ def test_cli_shear_rate(tmp_path):
     data = json.loads(out.stdout)
     assert data["shear_rate"] == 0.05 and data["eta"] is not None
     table = _cli("md", toml, "--particles", 300, "--collisions-per-particle", 40, "--shear-rate", 0.05)
-    assert table.returncode == 0 and "eta = -P_xy/a" in table.stdout
+    assert table.returncode == 0 and "a = 0.05, a* = a/ν" in table.stdout and "eta       = " in table.stdout
 
 
 def test_sheared_resume_is_bit_identical(tmp_path):

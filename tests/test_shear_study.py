@@ -104,3 +104,90 @@ def test_theory_only_report_says_no_simulations_were_run(tmp_path):
     text = path.read_text()
     assert text.count("No simulation points were run (theory only).") == 2
     assert "nan" not in text.lower()
+
+
+# -- the toy study, end to end ---------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def toy_study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("shear_study")
+    patch = pytest.MonkeyPatch()
+    patch.setattr(study, "ALPHA_LINE", np.array([0.5, 0.7, 0.9]))
+    patch.setattr(study, "RATE_LINE", np.array([0.1, 0.5, 1.0]))
+    try:
+        rows = study.run_study(out, TOY, workers=2, log=None)
+    finally:
+        patch.undo()
+    return out, rows
+
+
+def _read(path):
+    with path.open() as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_toy_study_writes_both_figures_and_the_report(toy_study):
+    out, _ = toy_study
+    for stem in ("shear_alpha", "shear_rate"):
+        for suffix in ("csv", "png", "pdf"):
+            assert (out / f"{stem}.{suffix}").stat().st_size > 0
+    text = (out / "shear_report.md").read_text()
+    for heading in ("## η* against α", "### Case I: DSMC φ = 0", "### Case III: MD φ = 0.01",
+                    "### Dilute MD against DSMC", "### T(a)/T(0)", "### η*(a)"):
+        assert heading in text
+    assert "nan" not in text.lower() and "No simulation points" not in text
+
+
+def test_toy_study_csv_columns_and_rows(toy_study):
+    out, _ = toy_study
+    alpha = _read(out / "shear_alpha.csv")
+    assert list(alpha[0]) == study.ALPHA_COLUMNS
+    simulated = [r for r in alpha if r["method"] != "theory"]
+    assert sorted((r["case"], r["method"]) for r in simulated) == sorted(
+        (case.name, method) for case in study.CASES for method in ("dsmc", "md"))
+    for row in simulated:
+        assert float(row["eta_star"]) > 0 and float(row["eta_star_err"]) > 0
+        assert abs(float(row["a_star"]) / TOY.alpha_rate_star - 1) < 0.1  # aimed from the unsheared ν
+        assert "nan" not in ",".join(row.values()).lower()
+    rate = _read(out / "shear_rate.csv")
+    assert list(rate[0]) == study.RATE_COLUMNS
+    assert len([r for r in rate if r["method"] != "theory"]) == 2 * len(TOY.rate_points)  # a* = 0 gives T(0) only
+
+
+def _within(measured, error, predicted, allowance):
+    return abs(measured - predicted) < 4 * error + allowance * abs(predicted)
+
+
+def test_toy_study_simulations_meet_the_grad_theory_at_their_own_shear_rate(toy_study):
+    """Every sheared point's η* and T(a)/T(0) against the dilute Grad theory at the run's own
+    shear rate (MD at φ = 0.01: the theory at a/n, the same a*): within 4 of the run's errors
+    plus 5 %, the Grad closure's accuracy for α ≥ 0.7 and a* ≤ 1 (docs/validation.md § Shear:
+    DSMC against Grad, 1–4 % in η and T there), plus for MD the φ = 0.01 density corrections
+    (≈ 2–3 % for disks, docs/md.md "Shear"), 8 % in all. The MD and DSMC points of a case at the
+    same α agree within 4 combined errors plus those 3 %."""
+    _, rows = toy_study
+    checked = 0
+    for row in rows["alpha"] + rows["rate"]:
+        if row["method"] == "theory":
+            continue
+        allowance = 0.05 if row["method"] == "dsmc" else 0.08
+        assert _within(row["eta_star"], row["eta_star_err"], row["theory_grad_eta_star"], allowance), row
+        if row.get("theory_grad_a_star") is not None:
+            assert row["a_star"] == pytest.approx(row["theory_grad_a_star"], rel=0.1)
+            assert _within(row["T_ratio_shear"], row["T_ratio_shear_err"], row["theory_grad_T_ratio_shear"], allowance)
+        checked += 1
+    assert checked == 2 * len(study.CASES) + 2 * len(TOY.rate_points)
+    for case in study.CASES:
+        pair = {r["method"]: r for r in rows["alpha"] if r["method"] != "theory" and r["case"] == case.name}
+        error = math.hypot(pair["md"]["eta_star_err"], pair["dsmc"]["eta_star_err"])
+        assert abs(pair["md"]["eta_star"] - pair["dsmc"]["eta_star"]) < 4 * error + 0.03 * pair["dsmc"]["eta_star"]
+
+
+def test_rerun_computes_nothing(toy_study):
+    import io
+
+    out, _ = toy_study
+    log = io.StringIO()
+    study.run_study(out, TOY, workers=1, log=log)
+    assert "0 stored now" in log.getvalue() and "failed" not in log.getvalue()

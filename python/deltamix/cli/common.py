@@ -175,7 +175,8 @@ def add_shear_argument(parser: argparse.ArgumentParser) -> None:
     none: unsheared; a resumed run keeps its checkpoint's)."""
     parser.add_argument("--shear-rate", type=non_negative_float(), default=None, metavar="A",
                         help="uniform shear flow u_x = A y at the rate A (system units, 1/time; finite, >= 0; "
-                             "default 0: unsheared; a resumed run keeps the checkpoint's)")
+                             "default 0: unsheared; MD: Lees-Edwards boundaries, y from the box's centre; a resumed "
+                             "run keeps the checkpoint's); the result gains the pressure tensor and eta = -P_xy/A")
 
 
 def shear_lines(result: "SimulationResult") -> "list[str]":
@@ -192,7 +193,7 @@ def shear_lines(result: "SimulationResult") -> "list[str]":
              f"± {fields['eta_star_err']:.2g})",
              f"  N1, N2    = {fields['normal_stress_1']:.6g} ± {fields['normal_stress_1_err']:.2g}, "
              f"{fields['normal_stress_2']:.6g} ± {fields['normal_stress_2_err']:.2g}  ((P_xx−P_yy)/p, (P_yy−P_zz)/p)",
-             "  pressure tensor (kinetic + collisional, units of nT):"]
+             "  pressure tensor (kinetic + collisional, system units of pressure, n T):"]
     for a in range(d):
         lines.append("    " + "   ".join(f"{tensor[a][b]:+.5g} ± {errors[a][b]:.1g}" for b in range(d)))
     return lines

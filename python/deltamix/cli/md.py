@@ -5,15 +5,13 @@ object."""
 
 from __future__ import annotations
 
-import argparse
-import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .. import __version__
 from .common import (
-    UsageError, add_diffusion_arguments, add_run_arguments, check_output_file, diffusion_lines, positive_float, run_inputs,
-    run_simulation, state_lines,
+    UsageError, add_diffusion_arguments, add_run_arguments, add_shear_argument, check_output_file, diffusion_lines,
+    non_negative_float, positive_float, run_inputs, run_simulation, shear_lines, state_lines,
 )
 
 if TYPE_CHECKING:
@@ -35,24 +33,11 @@ def add_command(commands) -> None:
     parser.add_argument("--helfand", metavar="FILE.csv",
                         help="measure the shear viscosity by Einstein-Helfand; write the Helfand moments' mean-square "
                              "increment and eta(lag) (docs/md.md, Shear viscosity)")
-    parser.add_argument("--melt-collisions-per-particle", metavar="C", type=_non_negative_float,
+    parser.add_argument("--melt-collisions-per-particle", metavar="C", type=non_negative_float(),
                         help="melt a dense start for exactly C elastic collisions per particle "
                              "(default: until the fluid is there, measured)")
-    parser.add_argument("--shear-rate", metavar="A", type=_non_negative_float,
-                        help="uniform shear flow at rate A (1/time; u_x = A (y - L/2), Lees-Edwards boundaries; "
-                             "default 0: unsheared); the result gains the pressure tensor and eta = -P_xy/A")
+    add_shear_argument(parser)
     parser.set_defaults(handler=command_md)
-
-
-def _non_negative_float(text: str) -> float:
-    """argparse type: a finite number >= 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}") from None
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"must be a number >= 0, got {text!r}")
-    return value
 
 
 def _table(result: SimulationResult) -> str:
@@ -82,13 +67,7 @@ def _table(result: SimulationResult) -> str:
     if system.species == 2:
         lines.append(f"  T_1/T_2       = {value('T_ratio')}")
     lines.append(f"  Z = P/(nT)    = {value('compressibility_factor')}")
-    if "shear_rate" in extra:
-        eta = "null" if extra["eta"] is None else f"{extra['eta']:.6g} ± {extra['eta_err']:.2g} (eta* = {extra['eta_star']:.6g})"
-        a_star = "null" if extra["a_star"] is None else f"{extra['a_star']:.4g}"
-        lines.append(f"  shear rate    = {extra['shear_rate']:g} (a* = {a_star}); eta = -P_xy/a = {eta}")
-        if extra["pressure_tensor"] is not None:
-            rows = ", ".join("[" + " ".join(f"{x:.4g}" for x in row) + "]" for row in extra["pressure_tensor"])
-            lines.append(f"  P/(nT)        = {rows}; N1 = {extra['normal_stress_1']:.4g}, N2 = {extra['normal_stress_2']:.4g}")
+    lines += shear_lines(result)
     for i in range(system.species):
         lines.append(f"  species {i + 1}: gamma = {value('gamma', i)}, kurtosis = {value('kurtosis', i)}")
     chi = extra.get("chi_measured", {})

@@ -53,7 +53,7 @@ from .checkpoint import CheckpointError
 from .interrupt import check_checkpoint_every, periodic_checkpoints
 from .limits import check_memory, check_series_memory, cooled_to_floor, cooling_floor_note, planned_collisions
 from .results import SimulationResult, TimeSeries
-from .shear_results import shear_fields, shear_rate_checked
+from .shear import COLLISIONAL_PRESSURE_SERIES, KINETIC_PRESSURE_SERIES, check_shear_rate
 from .simulation import EngineSimulation, check_diffusion_request, diffusion_state_exists, read_only
 from .viscosity import HelfandViscosity, check_viscosity_request
 from .statistics import steady_state_average
@@ -246,7 +246,7 @@ class Simulation(EngineSimulation, HelfandViscosity):
         boundaries (docs/md.md, "Shear"): x the flow, y the gradient direction, the imposed flow
         ``u_x = a (y − L/2)`` added to the initial velocities; the reported temperatures are those
         of the peculiar velocities and the result gains the pressure tensor and ``η = −P_xy/a``
-        (:mod:`deltamix.engines.shear_results`). 0 (the default): the unsheared engine. Under
+        (:mod:`deltamix.engines.shear`). 0 (the default): the unsheared engine. Under
         shear the candidates are the cells' (neighbour lists are refused) and the diffusion
         measurement is not available.
 
@@ -276,7 +276,7 @@ class Simulation(EngineSimulation, HelfandViscosity):
         shear_rate: float = 0.0,
         viscosity: bool = False,
     ):
-        shear_rate = shear_rate_checked(shear_rate)
+        shear_rate = check_shear_rate(shear_rate)
         if not isinstance(system, System):
             raise TypeError("system: must be a deltamix.System")
         if system.phi <= 0:
@@ -499,10 +499,14 @@ class Simulation(EngineSimulation, HelfandViscosity):
         """The time series: ``T_i`` and ``κ_i`` averaged exactly over each sampling window;
         extra ``compressibility_factor`` (n,)."""
         raw = self._engine.series()
+        extra = {"compressibility_factor": raw["compressibility_factor"]}
+        stress = self._engine.stress_series()
+        if stress is not None:  # sheared: the windows' pressure tensors, system units (engines/shear.py)
+            extra[KINETIC_PRESSURE_SERIES] = stress["kinetic"]
+            extra[COLLISIONAL_PRESSURE_SERIES] = stress["collisional"]
         return TimeSeries(
             time=raw["time"], partial_temperatures=raw["partial_temperatures"], kurtosis=raw["kurtosis"],
-            collisions=raw["collisions"].astype(np.int64),
-            extra={"compressibility_factor": raw["compressibility_factor"]},
+            collisions=raw["collisions"].astype(np.int64), extra=extra,
         )
 
     def sampled_moments(self) -> dict:
@@ -558,16 +562,15 @@ class Simulation(EngineSimulation, HelfandViscosity):
         })
         if parameters:
             params.update(parameters)
+        # a sheared run's fields come from its series (SimulationResult, engines/shear.py)
+        sheared = {"shear_rate": self.shear_rate, "collision_density": self.particles / self.box_length**self.dim} \
+            if self.shear_rate > 0 else {}
         result = SimulationResult(
             system=self.system, method="md", parameters=params, seed=self.seed, version=__version__,
             series=self.series(), collisions=self.collisions, wall_seconds=self.wall_seconds,
-            interrupted=self.interrupted,
+            interrupted=self.interrupted, extra=sheared,
         )
         result.extra.update(self._measured_extras(result))
-        if self.shear_rate > 0:
-            result.extra.update(shear_fields(
-                self.system, self.shear_rate, self._engine.stress_series(), result.series.partial_temperatures,
-                int(result.start), self.particles / self.box_length**self.dim, result.no_steady_state is None))
         if diffusion_state_exists(result):
             result.extra.update(self.diffusion_results())
             result.extra.update(self.viscosity_results(result))
@@ -703,7 +706,7 @@ def run(
             raise ValueError("system, particles: both are needed unless a run is resumed from a checkpoint")
         planned_collisions(collisions_per_particle, particles)  # refused before anything is allocated
         check_diffusion_request(system, {"vacf": vacf, "msd": msd})
-        if (msd is not None or vacf is not None) and shear_rate_checked(options.get("shear_rate")) > 0:
+        if (msd is not None or vacf is not None) and check_shear_rate(options.get("shear_rate", 0.0)) > 0:
             raise ValueError("diffusion: the self-diffusion measurement is not available under shear (shear_rate > 0)")
         check_viscosity_request(system, helfand)
         if gij is not None and options.get("gr_every") is None:

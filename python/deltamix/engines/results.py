@@ -321,7 +321,7 @@ class SimulationResult:
         extra = self.series.extra
         return _shear.shear_fields(
             self.system, self.shear_rate, self.series.time, temperature, extra[_shear.KINETIC_PRESSURE_SERIES],
-            extra[_shear.COLLISIONAL_ENERGY_SERIES], self.start, float(self.extra["collision_density"]),
+            extra.get(_shear.COLLISIONAL_ENERGY_SERIES), self.start, float(self.extra["collision_density"]),
             int(self.parameters["particles"]), extra.get(_shear.COLLISIONAL_PRESSURE_SERIES))
 
     def to_dict(self, *, include_series: bool = False) -> dict:

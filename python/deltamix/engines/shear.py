@@ -57,14 +57,16 @@ def no_shear_fields() -> dict:
 
 
 def shear_fields(system: System, shear_rate: float, time: np.ndarray, temperature: float,
-                 kinetic_pressure: np.ndarray, collisional_energy: np.ndarray, start: int,
+                 kinetic_pressure: np.ndarray, collisional_energy: Optional[np.ndarray], start: int,
                  density: float, particles: int, collisional_pressure: Optional[np.ndarray] = None) -> dict:
     """The contract's fields of a sheared run from its series after the transient (``start``).
 
     ``temperature`` the steady ``T = Σ x_i T_i`` (for ``a*`` and ``η*``); ``kinetic_pressure``
-    (n, d, d) and ``collisional_energy`` (n,) the run's shear series (the collisional transfer
-    part of the stress, ``collisional_pressure`` (n, d, d), is 0 when not given: the Boltzmann
-    limit, the only one the DSMC engine shears).
+    (n, d, d) and ``collisional_energy`` (n,) the run's shear series, samples (DSMC) or exact
+    window averages (MD), system units of pressure (the collisional transfer part of the
+    stress, ``collisional_pressure`` (n, d, d), is 0 when not given: the Boltzmann limit, the
+    only one the DSMC engine shears; ``collisional_energy`` None, as in MD: no
+    ``collisional_power``).
 
     Besides the contract's fields: ``viscous_heating`` ``−a P_xy`` and ``collisional_power``
     ``(n/N) dE_c/dt``, the two sides of the steady energy balance ``−a P_xy + (n/N) dE_c/dt = 0``
@@ -89,9 +91,11 @@ def shear_fields(system: System, shear_rate: float, time: np.ndarray, temperatur
     eta_err = errors[0, 1] / shear_rate
     eta_unit = reference_viscosity(system, temperature)
     heating = steady_state_average(-shear_rate * pressure_series[:, 0, 1], start)
-    energy = np.asarray(collisional_energy, dtype=float)
     steps = np.diff(time[start:])
-    if steps.size:
+    if collisional_energy is None:
+        power_mean = power_err = None
+    elif steps.size:
+        energy = np.asarray(collisional_energy, dtype=float)
         power = steady_state_average(np.diff(energy[start:]) / steps * (density / particles), 0)
         power_mean, power_err = power.mean, power.error
     else:

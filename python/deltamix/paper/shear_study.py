@@ -180,11 +180,15 @@ def _navier_stokes_eta_star(system: System, approximation: str) -> Optional[floa
 
 
 def _grad(system: System, shear_rate: float):
-    """The dilute Grad-level uniform shear flow at ``shear_rate`` of ``system`` taken at φ = 0
-    (None where it has no solution)."""
-    dilute = system.with_parameter("phi", 0.0) if system.phi > 0 else system
+    """The dilute Grad-level uniform shear flow of ``system`` sheared at ``shear_rate``, taken at
+    φ = 0 (None where it has no solution). The dilute theory has n = 1; in the Boltzmann limit n
+    enters only through the time unit 1/n, so a system at density n sheared at a is the theory's
+    state at a/n (the same a*, T, P/(nT) and η, docs/md.md "Shear")."""
+    if system.phi > 0:
+        shear_rate = shear_rate / system.number_density
+        system = system.with_parameter("phi", 0.0)
     try:
-        return uniform_shear_flow(dilute, float(shear_rate))
+        return uniform_shear_flow(system, float(shear_rate))
     except (ValueError, NoSteadyStateError):
         return None
 
