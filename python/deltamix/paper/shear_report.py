@@ -83,20 +83,22 @@ def write_report(out: Path, alpha_rows: Sequence[dict], rate_rows: Sequence[dict
     lines += [SIGN_CONVENTION.replace("(its φ included)", "(its φ included); η* is compared, each at its own "
                                       "temperature (the simulation's measured T, the theory's)"), "",
               "Theory: the Navier–Stokes η of `deltamix.theory.viscosity.shear_viscosity` (a → 0; first Sonine "
-              "order, with the Maxwellian and the first-Sonine steady state) and the dilute Grad-level uniform shear "
+              "order, with the Maxwellian and the first-Sonine steady state; and the second Sonine order, with the "
+              "first-Sonine steady state) and the dilute Grad-level uniform shear "
               "flow of `deltamix.theory.shear_flow.uniform_shear_flow` at the run's own shear rate (φ = 0 only; it "
               "says how much shear thinning a run at a* > 0 contains).", ""]
     lines += ["## η* against α", "", "![eta* against alpha](shear_alpha.png)", ""]
     if simulated:
         predicted = (("Navier–Stokes (Maxwellian)", "theory_ns_maxwellian_eta_star"),
                      ("Navier–Stokes (first Sonine)", "theory_ns_sonine_eta_star"),
+                     ("Navier–Stokes order 2", "theory_ns_sonine_2_eta_star"),
                      ("Grad USF at the run's a", "theory_grad_eta_star"))
         for case in sorted({r["case"] for r in simulated}):
             for method, phi in sorted({(r["method"], float(r["phi"])) for r in simulated if r["case"] == case}):
                 members = [r for r in simulated if r["case"] == case and r["method"] == method
                            and float(r["phi"]) == phi]
                 lines += [f"### Case {case}: {method.upper()} φ = {phi:g}", ""]
-                lines += _row_table(members, "eta_star", predicted if phi == 0.0 else predicted[:2],
+                lines += _row_table(members, "eta_star", predicted if phi == 0.0 else predicted[:3],
                                     lambda r: f"α={float(r['alpha']):g}, a*={float(r['a_star'] or 0):.3g}")
         lines += ["### Dilute MD against DSMC", "", _MD_AGAINST_DSMC, ""]
         lines += _md_against_dsmc(simulated)

@@ -172,8 +172,17 @@ def rate_specs(preset: StudyPreset) -> List[tuple]:
 # -- theory -------------------------------------------------------------------------------------
 
 
+#: The Navier–Stokes η at the second Sonine order (first-Sonine steady state, whose kurtosis it
+#: takes): in the CSV and the report, not drawn (it is within 1.5 % of the first order here).
+ORDER_TWO = "sonine_2"
+
+
 def _navier_stokes_eta_star(system: System, approximation: str) -> Optional[float]:
+    """``approximation``: a steady state of :data:`APPROXIMATIONS` (first Sonine order of η) or
+    :data:`ORDER_TWO`."""
     try:
+        if approximation == ORDER_TWO:
+            return float(shear_viscosity(system, "sonine", order=2).eta_star)
         return float(shear_viscosity(system, approximation).eta_star)
     except ValueError:  # NoSteadyStateError included: no point, never a NaN
         return None
@@ -199,7 +208,8 @@ def _grad_eta_star(flow) -> Optional[float]:
 
 ALPHA_COLUMNS = ["case", "method", "approximation", "phi", "alpha", "shear_rate", "a_star",
                  "eta_star", "eta_star_err", "eta", "eta_err", "T_star", "T_star_err",
-                 "theory_ns_maxwellian_eta_star", "theory_ns_sonine_eta_star", "theory_grad_eta_star",
+                 "theory_ns_maxwellian_eta_star", "theory_ns_sonine_eta_star", "theory_ns_sonine_2_eta_star",
+                 "theory_grad_eta_star",
                  "particles", "collisions_per_particle", "seed", "key"]
 RATE_COLUMNS = ["method", "approximation", "phi", "alpha", "shear_rate", "a_star", "T_ratio_shear",
                 "T_ratio_shear_err", "eta_star", "eta_star_err", "normal_stress_1", "normal_stress_1_err",
@@ -283,7 +293,7 @@ def alpha_simulation_rows(preset: StudyPreset, store: ResultsStore) -> List[dict
         row = {"case": case.name, "method": method, "approximation": "", "phi": phi, "alpha": alpha,
                "T_star": _number(result, "T_star"), "T_star_err": _number(result, "T_star_err")}
         row.update(_eta_columns(result))
-        for approximation in APPROXIMATIONS:
+        for approximation in APPROXIMATIONS + (ORDER_TWO,):
             row[f"theory_ns_{approximation}_eta_star"] = _navier_stokes_eta_star(system, approximation)
         row["theory_grad_eta_star"] = _grad_eta_star(_grad(system, spec.parameters.get("shear_rate", 0.0))) \
             if spec.parameters.get("shear_rate") else None
