@@ -98,7 +98,7 @@ def write_report(out: Path, alpha_rows: Sequence[dict], rate_rows: Sequence[dict
                 members = [r for r in simulated if r["case"] == case and r["method"] == method
                            and float(r["phi"]) == phi]
                 lines += [f"### Case {case}: {method.upper()} φ = {phi:g}", ""]
-                lines += _row_table(members, "eta_star", predicted if phi == 0.0 else predicted[:3],
+                lines += _row_table(members, "eta_star", predicted if phi <= 0.01 else predicted[:3],
                                     lambda r: f"α={float(r['alpha']):g}, a*={float(r['a_star'] or 0):.3g}")
         lines += ["### Dilute MD against DSMC", "", _MD_AGAINST_DSMC, ""]
         lines += _md_against_dsmc(simulated)

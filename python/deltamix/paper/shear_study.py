@@ -52,6 +52,9 @@ MD_PHIS = (0.01, 0.1, 0.2)
 #: The densities of the Navier–Stokes lines (φ = 0.01 is drawn as φ = 0).
 THEORY_LINE_PHIS = (0.0, 0.1, 0.2)
 
+#: The densities at which a run is compared with the dilute (Boltzmann) Grad theory.
+DILUTE_PHI = 0.01
+
 ALPHA_LINE = np.linspace(0.3, 0.99, 35)
 RATE_LINE = np.linspace(0.02, 1.2, 40)  # a* of the Grad lines (approximately: a is set from the unsheared ν)
 
@@ -295,8 +298,9 @@ def alpha_simulation_rows(preset: StudyPreset, store: ResultsStore) -> List[dict
         row.update(_eta_columns(result))
         for approximation in APPROXIMATIONS + (ORDER_TWO,):
             row[f"theory_ns_{approximation}_eta_star"] = _navier_stokes_eta_star(system, approximation)
-        row["theory_grad_eta_star"] = _grad_eta_star(_grad(system, spec.parameters.get("shear_rate", 0.0))) \
-            if spec.parameters.get("shear_rate") else None
+        # the dilute theory beside the dilute runs only (φ = 0 and the MD at φ ≤ DILUTE_PHI)
+        row["theory_grad_eta_star"] = _grad_eta_star(_grad(system, spec.parameters["shear_rate"])) \
+            if spec.parameters.get("shear_rate") and system.phi <= DILUTE_PHI else None
         row.update(_provenance(spec))
         rows.append(row)
     return rows
