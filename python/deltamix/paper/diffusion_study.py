@@ -22,13 +22,13 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ..sweeps.runner import run_sweep
 from ..sweeps.spec import RunSpec
 from ..sweeps.store import ResultsStore
 from ..system import System
 from ..theory.diffusion import diffusion_coefficients
 from .cases import case_one, case_three, case_two
-from .study_common import MARKERS, PHI_COLORS, draw_symbols, marker, save_figure, steady_temperatures, write_rows
+from .study_common import (MARKERS, PHI_COLORS, draw_symbols, marker, run_study_sweep, save_figure, steady_temperatures,
+                           write_rows)
 
 __all__ = ["StudyPreset", "QUICK", "FULL", "PRESETS", "StudyCase", "CASES", "ORDERS", "APPROXIMATIONS",
            "PLOTTED_APPROXIMATION", "MARKERS", "marker", "tracer_system", "dsmc_spec", "md_spec", "alpha_specs",
@@ -348,12 +348,8 @@ def run_study(out: Path, preset: StudyPreset = QUICK, *, executor=None, workers:
     from .diffusion_report import write_report
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    store = ResultsStore(out / "runs")
     specs = [point[-1] for point in alpha_specs(preset)] + [spec for _, spec in tracer_specs(preset)]
-    sweep = run_sweep(specs, store, executor, progress=log, workers=workers)
-    for failure in sweep.failed:
-        print(f"failed: {failure.spec.describe()}: {failure.error}", file=log)
+    store, sweep = run_study_sweep(out, specs, executor=executor, workers=workers, log=log)
     alpha_rows = alpha_theory_rows() + alpha_simulation_rows(preset, store)
     tracer_rows = tracer_theory_rows(preset) + tracer_simulation_rows(preset, store)
     written = [write_rows(out / "diffusion_alpha.csv", alpha_rows, ALPHA_COLUMNS),

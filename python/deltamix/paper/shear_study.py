@@ -27,7 +27,6 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from ..sweeps.runner import run_sweep
 from ..sweeps.spec import RunSpec
 from ..sweeps.store import ResultsStore
 from ..system import System
@@ -36,7 +35,7 @@ from ..theory.state import NoSteadyStateError
 from ..theory.transient import collision_frequency
 from ..theory.viscosity import reference_viscosity, shear_viscosity
 from .cases import case_one, case_three
-from .study_common import PHI_COLORS, draw_symbols, save_figure, steady_temperatures, write_rows
+from .study_common import PHI_COLORS, draw_symbols, run_study_sweep, save_figure, steady_temperatures, write_rows
 
 __all__ = ["StudyPreset", "QUICK", "FULL", "PRESETS", "StudyCase", "CASES", "APPROXIMATIONS", "MD_PHIS",
            "steady_temperatures", "steady_temperature", "shear_rate_for", "dsmc_spec", "md_spec", "alpha_specs", "rate_specs",
@@ -421,12 +420,8 @@ def run_study(out: Path, preset: StudyPreset = QUICK, *, executor=None, workers:
     from .shear_report import write_report
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    store = ResultsStore(out / "runs")
     specs = [point[-1] for point in alpha_specs(preset)] + [point[-1] for point in rate_specs(preset)]
-    sweep = run_sweep(specs, store, executor, progress=log, workers=workers)
-    for failure in sweep.failed:
-        print(f"failed: {failure.spec.describe()}: {failure.error}", file=log)
+    store, sweep = run_study_sweep(out, specs, executor=executor, workers=workers, log=log)
     alpha_rows = alpha_theory_rows(preset=preset) + alpha_simulation_rows(preset, store)
     rate_rows = rate_theory_rows(preset) + rate_simulation_rows(preset, store)
     written = [write_rows(out / "shear_alpha.csv", alpha_rows, ALPHA_COLUMNS),

@@ -6,14 +6,18 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 from .. import theory
 from .._files import atomic_open
+from ..sweeps.runner import SweepReport, run_sweep
+from ..sweeps.spec import RunSpec
+from ..sweeps.store import ResultsStore
 from ..system import System
 from .figures import CASE_THREE_DENSITY_MARKERS
 
-__all__ = ["MARKERS", "PHI_COLORS", "marker", "steady_temperatures", "write_rows", "draw_symbols", "save_figure"]
+__all__ = ["MARKERS", "PHI_COLORS", "marker", "steady_temperatures", "write_rows", "draw_symbols", "save_figure",
+           "run_study_sweep"]
 
 #: The symbols: DSMC circles (open), MD at φ = 0.01, 0.1, 0.2 circles, triangles, squares (filled),
 #: the convention of the paper's three-density Case III figures (Figs. 8, 9).
@@ -73,3 +77,16 @@ def save_figure(fig, directory: Path, stem: str) -> List[Path]:
         paths.append(path)
     plt.close(fig)
     return paths
+
+
+def run_study_sweep(out: Path, specs: Sequence[RunSpec], *, executor=None, workers: Optional[int] = None,
+                    log=None) -> Tuple[ResultsStore, SweepReport]:
+    """A study's simulations as one sweep into the store ``out/runs`` (a rerun computes only
+    what is missing); each failed run is named on ``log``. Returns the store and the sweep's
+    report."""
+    out.mkdir(parents=True, exist_ok=True)
+    store = ResultsStore(out / "runs")
+    sweep = run_sweep(list(specs), store, executor, progress=log, workers=workers)
+    for failure in sweep.failed:
+        print(f"failed: {failure.spec.describe()}: {failure.error}", file=log)
+    return store, sweep
