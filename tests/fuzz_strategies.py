@@ -163,7 +163,13 @@ def run_arguments(draw, engine: str, paths: dict) -> "tuple[list, list]":
         name = draw(st.sampled_from(["run.ckpt", "out/run.ckpt", "run", "ü.ckpt", "missing/dir/run.ckpt"]))
         argv += ["--checkpoint", name]
         outputs.append(name)
+    if draw(st.integers(0, 5)) == 0:  # uniform shear: good rates, 0, and the refused ones
+        argv += ["--shear-rate", draw(st.sampled_from(["0.05", "0.5", "0", "3", "-0.1", "nan", "inf", "1e308", "x", ""]))]
     if engine == "md":
+        if draw(st.integers(0, 6)) == 0:
+            name = draw(st.sampled_from(["h.csv", "h.txt", "missing/h.csv"]))
+            argv += ["--helfand", name]
+            outputs.append(name)
         if draw(st.integers(0, 4)) == 0:
             name = draw(st.sampled_from(["s.gsd", "s.GSD", "s.txt", "s", "missing/s.gsd"]))
             argv += ["--snapshots", name]
@@ -237,16 +243,17 @@ def optional(value: Optional[str]) -> list:
 
 
 @st.composite
-def valid_run_arguments(draw, engine: str) -> "tuple[list, list]":
+def valid_run_arguments(draw, engine: str, diffusion: bool = True) -> "tuple[list, list]":
     """A valid ``deltamix dsmc|md`` command line of a tiny run (milliseconds), with the optional
-    outputs each engine writes; the system file is ``system.toml``."""
+    outputs each engine writes (``diffusion`` False: without --vacf/--msd); the system file is
+    ``system.toml``."""
     argv = [engine, "system.toml", "--particles", str(draw(st.integers(8, 120) if engine == "dsmc" else st.integers(40, 400))),
             "--collisions-per-particle", f"{draw(st.floats(0.2, 3.0)):.3g}", "--seed", str(draw(st.integers(0, 2**32))),
             "--json"]
     outputs = []
-    optional_files = [("--checkpoint", "run.ckpt"), ("--vacf", "vacf.csv")]
+    optional_files = [("--checkpoint", "run.ckpt")] + ([("--vacf", "vacf.csv")] if diffusion else [])
     if engine == "md":
-        optional_files += [("--gij", "g.csv"), ("--msd", "msd.csv"), ("--snapshots", "s.gsd")]
+        optional_files += [("--gij", "g.csv"), ("--snapshots", "s.gsd")] + ([("--msd", "msd.csv")] if diffusion else [])
     for option, name in optional_files:
         if draw(st.integers(0, 3)) == 0:
             argv += [option, name]

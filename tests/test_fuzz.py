@@ -285,6 +285,47 @@ def test_valid_md_runs(system, data):
     _valid_run_case("md", system, data)
 
 
+def _sheared_run_case(engine, system, data):
+    """A valid tiny run under uniform shear (DSMC at φ = 0, MD at φ > 0): it runs and reports
+    the sheared state, or says in one line why not (exit 1 or 2 by name) — never a NaN field."""
+    system = dict(system, phi=0.0) if engine == "dsmc" else (dict(system, phi=0.05) if system["phi"] == 0 else system)
+    with case_folder(tomli_w.dumps(system)) as folder:
+        before = listing(folder)
+        argv, outputs = data.draw(fs.valid_run_arguments(engine, diffusion=False))
+        argv += ["--shear-rate", f"{data.draw(st.floats(0.001, 2.0)):.3g}"]
+        status, stdout, stderr = run_in_process(argv)
+        check_outcome(argv, status, stdout, stderr, folder, before, outputs)
+        alpha = np.broadcast_to(np.asarray(system["collisions"]["alpha"], float), (len(system["species"]),) * 2)
+        if status == 0:
+            result = _strict_json(stdout)
+            assert result["status"] == "steady", (argv, result["status"])
+            assert result["shear_rate"] > 0 and "pressure_tensor" in result, argv
+            if result["eta"] is not None:
+                assert np.isfinite(result["eta"]) and np.isfinite(result["a_star"]), argv
+        elif status == 1:  # still relaxing, or heating without bound (every α = 1): said, no averages
+            assert ("the run has not reached its steady state" in stderr or "no steady state" in stderr
+                    or "grows without bound" in stderr), (argv, stderr)
+        else:
+            assert status == 2 and (stderr.startswith(f"deltamix {engine}: --particles: ")
+                                    or "a/ν must be at most" in stderr  # the shear outruns the collisions
+                                    or "collisions.alpha: must be exactly 1 or at most" in stderr
+                                    or "collisions.delta: must be 0 or at least" in stderr), (argv, stderr)
+        if np.all(alpha == 1.0):
+            assert status != 0 or _strict_json(stdout)["eta"] is None or result["status"] == "steady", argv
+
+
+@cases(30)
+@given(system=fs.system_dicts(wild=False, engine=True), data=st.data())
+def test_valid_sheared_dsmc_runs(system, data):
+    _sheared_run_case("dsmc", system, data)
+
+
+@cases(30)
+@given(system=fs.system_dicts(wild=False, engine=True), data=st.data())
+def test_valid_sheared_md_runs(system, data):
+    _sheared_run_case("md", system, data)
+
+
 # -- reproduce: the arguments only ----------------------------------------------------------------
 
 @cases(200)

@@ -60,7 +60,7 @@ from .limits import check_memory, check_series_memory, cooled_to_floor, cooling_
 from .progress import CollisionProgress
 from .results import SimulationResult, TimeSeries
 from ..theory.transient import collision_frequency
-from .shear import COLLISIONAL_ENERGY_SERIES, KINETIC_PRESSURE_SERIES, check_shear_rate
+from .shear import COLLISIONAL_ENERGY_SERIES, KINETIC_PRESSURE_SERIES, check_initial_shear, check_shear_rate
 from .simulation import EngineSimulation, check_diffusion_request, diffusion_state_exists, read_only
 
 __all__ = [
@@ -218,6 +218,7 @@ class Simulation(EngineSimulation):
             temperatures = np.asarray(initial_temperatures, dtype=float)
             if temperatures.shape != (system.species,) or not np.all(np.isfinite(temperatures)) or np.any(temperatures <= 0):
                 raise ValueError(f"initial_temperatures: must be {system.species} finite numbers > 0, got {initial_temperatures!r}")
+        check_initial_shear(system, shear_rate, float(np.dot(system.fractions, temperatures)))
         if sample_every_collisions is not None:
             sample_every_collisions = _check_count("sample_every_collisions", sample_every_collisions, 1)
         if sample_interval is None:

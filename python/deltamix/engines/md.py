@@ -53,7 +53,7 @@ from .checkpoint import CheckpointError
 from .interrupt import check_checkpoint_every, periodic_checkpoints
 from .limits import check_memory, check_series_memory, cooled_to_floor, cooling_floor_note, planned_collisions
 from .results import SimulationResult, TimeSeries
-from .shear import COLLISIONAL_PRESSURE_SERIES, KINETIC_PRESSURE_SERIES, check_shear_rate
+from .shear import COLLISIONAL_PRESSURE_SERIES, KINETIC_PRESSURE_SERIES, check_initial_shear, check_shear_rate
 from .simulation import EngineSimulation, check_diffusion_request, diffusion_state_exists, read_only
 from .viscosity import HelfandViscosity, check_viscosity_request
 from .statistics import steady_state_average
@@ -289,6 +289,7 @@ class Simulation(EngineSimulation, HelfandViscosity):
             temperature = _default_temperature(system)
         if not (math.isfinite(temperature) and temperature > 0):
             raise ValueError(f"temperature: must be finite and > 0, got {temperature!r}")
+        check_initial_shear(system, shear_rate, temperature)
         if sample_every_collisions is not None and (isinstance(sample_every_collisions, bool) or not isinstance(
                 sample_every_collisions, (int, np.integer)) or not 1 <= sample_every_collisions < 2**64):
             raise ValueError(f"sample_every_collisions: must be an integer >= 1, got {sample_every_collisions!r}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import platform
 from dataclasses import dataclass, field
 from typing import Any, Dict, Optional
@@ -311,7 +312,10 @@ class SimulationResult:
                 estimate = self._average(values)
                 out[name], out[f"{name}_err"] = estimate.mean, estimate.error
         if self.shear_rate is not None and _shear.KINETIC_PRESSURE_SERIES in self.series.extra:
-            out.update(self._shear_averages(self._average(total).mean))
+            temperature = self._average(total).mean
+            # a steady part of fewer than two samples (a run too short to sample) has no stress to report
+            enough = len(self.series) - self.start >= 2 and math.isfinite(temperature) and temperature > 0
+            out.update(self._shear_averages(temperature) if enough else _shear.no_shear_fields())
         return out
 
     def _shear_averages(self, temperature: float) -> dict:

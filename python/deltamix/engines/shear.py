@@ -21,7 +21,7 @@ from ..theory.transient import collision_frequency
 from ..theory.viscosity import reference_viscosity
 from .statistics import steady_state_average
 
-__all__ = ["SHEAR_FIELDS", "check_shear_rate", "shear_fields", "no_shear_fields", "KINETIC_PRESSURE_SERIES",
+__all__ = ["SHEAR_FIELDS", "MAX_INITIAL_A_STAR", "check_shear_rate", "check_initial_shear", "shear_fields", "no_shear_fields", "KINETIC_PRESSURE_SERIES",
            "COLLISIONAL_PRESSURE_SERIES", "COLLISIONAL_ENERGY_SERIES"]
 
 #: The series a sheared run adds to its :class:`~deltamix.engines.results.TimeSeries`: the
@@ -49,6 +49,25 @@ def check_shear_rate(value) -> float:
             or not math.isfinite(float(value)) or float(value) < 0:
         raise ValueError(f"shear_rate: must be finite and >= 0 (0 = unsheared), got {value!r}")
     return float(value)
+
+
+#: The largest reduced shear rate ``a/ν`` of a run's initial state (ν the theory's collision
+#: frequency at the initial T): beyond it the shear outruns the collisions so far that the gas
+#: streams for about ``sqrt(a/ν)`` units of strain before colliding at all (an elastic gas at
+#: T ≈ 1e-48 sheared at a = 1.55 would need ~1e12), which no run can follow.
+MAX_INITIAL_A_STAR = 1e6
+
+
+def check_initial_shear(system: System, shear_rate: float, temperature: float) -> None:
+    """ValueError naming ``shear_rate`` when ``a/ν`` at the initial ``temperature`` (the mixture's
+    T, system units) exceeds :data:`MAX_INITIAL_A_STAR`; nothing for an unsheared run."""
+    if shear_rate <= 0:
+        return
+    a_star = shear_rate / collision_frequency(system, float(temperature))
+    if not a_star <= MAX_INITIAL_A_STAR:
+        raise ValueError(f"shear_rate: a = {shear_rate:g} is {a_star:.3g} collision frequencies of the initial state "
+                         f"(T = {temperature:.3g}); a/ν must be at most {MAX_INITIAL_A_STAR:g}: lower the shear rate or "
+                         "raise the initial temperature")
 
 
 def no_shear_fields() -> dict:

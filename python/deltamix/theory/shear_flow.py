@@ -124,8 +124,11 @@ def uniform_shear_flow(system: System, shear_rate: float, steps: int = 24) -> Un
     steady = state.T_star * system.mean_mass * system.delta_scale**2 / 2.0
     log_t = np.log(state.gamma * steady)
     for rate in shear_rate * (np.arange(1, steps + 1) / steps) ** 2:
-        solution = optimize.root(lambda x: _stresses(system, np.exp(x), rate)[2], log_t, method="hybr", tol=1e-14)
-        if not np.all(np.isfinite(solution.x)) or np.max(np.abs(solution.fun)) > RESIDUAL_TOLERANCE:
+        # the solver's trial steps may overflow exp and the moments: a lost solution is refused below
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore", under="ignore"):
+            solution = optimize.root(lambda x: _stresses(system, np.exp(x), rate)[2], log_t, method="hybr", tol=1e-14)
+        if not np.all(np.isfinite(solution.x)) or not np.all(np.isfinite(solution.fun)) \
+                or np.max(np.abs(solution.fun)) > RESIDUAL_TOLERANCE:
             raise NoSteadyStateError(f"shear_rate: the Grad uniform shear flow was lost at a = {rate:g} "
                                      f"({solution.message})")
         log_t = solution.x
