@@ -145,10 +145,13 @@ class SimulationResult:
     @property
     def status(self) -> str:
         """The state of the run: "homogeneous_cooling" for a mixture without any Δ_ij and with
-        some α_ij < 1 (it has no other state: it cools for ever), else "steady", "heating" or
-        "cooling", the trend of T(t) (:attr:`trend`)."""
+        some α_ij < 1 (it has no other state: it cools for ever), "heating" for an elastic gas under
+        shear (it heats for ever), else "steady", "heating" or "cooling", the trend of T(t)
+        (:attr:`trend`)."""
         if self.homogeneous_cooling:
             return "homogeneous_cooling"
+        if self.shear_rate is not None and np.all(self.system.alpha == 1.0):
+            return "heating"  # the shear's viscous heating is never dissipated (:attr:`no_steady_state`)
         return self.trend.status
 
     @property
