@@ -5,20 +5,8 @@ use deltamix_core::collision::PairRule;
 use deltamix_core::md::{Md, MdConfig, Neighbours, Placement};
 use deltamix_core::mixture::Mixture;
 
-fn mixture(dim: usize, phi: f64, masses: &[f64], diameters: &[f64], alpha: f64, delta: f64) -> Mixture {
-    let s = masses.len();
-    Mixture::new(
-        dim,
-        masses.to_vec(),
-        diameters.to_vec(),
-        vec![1.0 / s as f64; s],
-        phi,
-        vec![alpha; s * s],
-        vec![delta; s * s],
-        vec![1.0; s * s],
-    )
-    .unwrap()
-}
+mod common;
+use common::mixture;
 
 fn config(n: usize, seed: u64) -> MdConfig {
     let mut c = MdConfig::new(n);
